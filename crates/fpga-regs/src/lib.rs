@@ -1,0 +1,2 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Register map and typed access to the UVDAR FPGA design as seen from the HPS

@@ -1,0 +1,10 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! The UVDAR daemon for the DE10-Nano HPS, and its command-line client.
+//!
+//! The binary is a thin layer over this library: [`cli`] parses the command line and dispatches
+//! to one module per subcommand under [`commands`].
+#![forbid(unsafe_code)]
+
+pub mod cli;
+pub mod commands;
+pub mod error;
