@@ -1,0 +1,30 @@
+# SPDX-License-Identifier: GPL-2.0
+#
+# Out-of-tree build of uvdar_irq.ko against Debian's armmp headers.
+#   make -C kmod                  build (W=1; pass C=1 for sparse)
+#   make -C kmod clean
+# KDIR, MODPOST and UVDAR_LAB can be overridden; MODPOST defaults to the armhf
+# modpost wrapper that scripts/setup.d/20-kernel.sh writes (Debian's amd64
+# modpost mis-sizes struct of_device_id for ARM, see qemu-lab.md section 2).
+
+REPO ?= $(abspath $(CURDIR)/..)
+UVDAR_LAB ?= $(REPO)/.lab
+KREL ?= $(shell cat $(UVDAR_LAB)/kernel/release 2>/dev/null)
+KDIR ?= /usr/src/linux-headers-$(KREL)
+MODPOST ?= $(UVDAR_LAB)/kernel/modpost-armhf
+ARCH ?= arm
+CROSS_COMPILE ?= arm-linux-gnueabihf-
+W ?= 1
+
+KMAKE = $(MAKE) -C $(KDIR) M=$(CURDIR) ARCH=$(ARCH) \
+	CROSS_COMPILE=$(CROSS_COMPILE) MODPOST=$(MODPOST) W=$(W)
+
+all: modules
+
+modules:
+	$(KMAKE) modules
+
+clean:
+	$(KMAKE) clean
+
+.PHONY: all modules clean
