@@ -1,0 +1,31 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! MCAP recordings of UVDAR for offline review: Foxglove-ready, crash-safe.
+//!
+//! The daemon builds a [`FrameRecord`] per frame and hands it to a [`RecorderHandle`], whose
+//! thread owns the file: protobuf messages with Foxglove schemas (`/camera/image`,
+//! `/uvdar/annotations`, `/log`) and our own (`/uvdar/detections`, `/uvdar/blinkers`,
+//! `/uvdar/status`, `/twin/truth`), LZ4 chunks flushed at least once a second, rotation and a
+//! free-space floor. Below it, [`RecordingWriter`] writes one file synchronously.
+//!
+//! The reading side (`read`, `recover`, `info`, `render`) backs `uvdar-hps review`.
+
+pub mod config;
+pub mod encode;
+pub mod error;
+pub mod handle;
+pub mod proto;
+pub mod record;
+pub mod recorder;
+pub mod storage;
+pub mod writer;
+
+pub use config::{Compression, RecorderConfig, WriterSettings};
+pub use error::RecordError;
+pub use handle::{DropReason, Dropped, RecorderHandle};
+pub use record::{
+    BlinkerRecord, BlinkerSource, DetectionWord, EmitterRecord, FrameRecord, Image, LogLevel,
+    LogRecord, Pixel, RecordingMetadata, StatusRecord, Thresholds, FRAME_HEIGHT, FRAME_WIDTH,
+};
+pub use recorder::{Recorder, RecorderState, RecordingSummary, StopReason};
+pub use storage::{DirStorage, Sink, Storage};
+pub use writer::{RecordingWriter, Topic, WriterStats};

@@ -1,0 +1,283 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! The synchronous MCAP writer under the recorder thread: one file, one frame at a time.
+
+use std::collections::BTreeMap;
+use std::io::{Seek, Write};
+use std::time::{Duration, Instant};
+
+use mcap::records::{MessageHeader, Metadata};
+use mcap::{McapResult, WriteOptions};
+use prost::Message as _;
+
+use crate::config::{Compression, WriterSettings};
+use crate::encode;
+use crate::proto::schema_data;
+use crate::record::{FrameRecord, LogRecord, RecordingMetadata};
+
+/// The channels of a recording, in the order of [`Topic::ALL`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Topic {
+    /// `/camera/image`, `foxglove.RawImage` (mono8).
+    Image,
+    /// `/uvdar/annotations`, `foxglove.ImageAnnotations`.
+    Annotations,
+    /// `/uvdar/detections`, `uvdar.Detections`.
+    Detections,
+    /// `/uvdar/blinkers`, `uvdar.Blinkers`.
+    Blinkers,
+    /// `/uvdar/status`, `uvdar.Status`.
+    Status,
+    /// `/twin/truth`, `uvdar.TwinTruth`.
+    Truth,
+    /// `/log`, `foxglove.Log`.
+    Log,
+}
+
+impl Topic {
+    /// Every topic.
+    pub const ALL: [Topic; 7] = [
+        Topic::Image,
+        Topic::Annotations,
+        Topic::Detections,
+        Topic::Blinkers,
+        Topic::Status,
+        Topic::Truth,
+        Topic::Log,
+    ];
+
+    /// The channel's topic name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Topic::Image => "/camera/image",
+            Topic::Annotations => "/uvdar/annotations",
+            Topic::Detections => "/uvdar/detections",
+            Topic::Blinkers => "/uvdar/blinkers",
+            Topic::Status => "/uvdar/status",
+            Topic::Truth => "/twin/truth",
+            Topic::Log => "/log",
+        }
+    }
+
+    /// The fully-qualified protobuf message name (the MCAP schema name).
+    pub fn schema(self) -> &'static str {
+        match self {
+            Topic::Image => "foxglove.RawImage",
+            Topic::Annotations => "foxglove.ImageAnnotations",
+            Topic::Detections => "uvdar.Detections",
+            Topic::Blinkers => "uvdar.Blinkers",
+            Topic::Status => "uvdar.Status",
+            Topic::Truth => "uvdar.TwinTruth",
+            Topic::Log => "foxglove.Log",
+        }
+    }
+
+    /// The topic of a channel name.
+    pub fn from_name(name: &str) -> Option<Topic> {
+        Topic::ALL.into_iter().find(|t| t.name() == name)
+    }
+
+    fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// Counters of one file.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct WriterStats {
+    /// Frames written.
+    pub frames: u64,
+    /// Images written (after decimation).
+    pub images: u64,
+    /// Messages written, all channels.
+    pub messages: u64,
+    /// Flushes (each closes a chunk).
+    pub flushes: u64,
+    /// Log time of the first and last message.
+    pub first_log_ns: Option<u64>,
+    /// Log time of the last message.
+    pub last_log_ns: Option<u64>,
+}
+
+/// Writes the frames of one recording into an MCAP file.
+///
+/// Compression runs on the calling thread (no zstd worker threads), chunks close at the
+/// configured size, and [`RecordingWriter::write_frame`] flushes (closing the chunk) at least
+/// once per flush interval of wall time or of log time, so a crash loses at most that much.
+pub struct RecordingWriter<W: Write + Seek> {
+    mcap: mcap::Writer<W>,
+    settings: WriterSettings,
+    channels: [Option<u16>; 7],
+    sequence: [u32; 7],
+    images_offered: u64,
+    last_flush_wall: Instant,
+    last_flush_log: Option<u64>,
+    dirty: bool,
+    stats: WriterStats,
+}
+
+impl<W: Write + Seek> std::fmt::Debug for RecordingWriter<W> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RecordingWriter").field("stats", &self.stats).finish_non_exhaustive()
+    }
+}
+
+impl<W: Write + Seek> RecordingWriter<W> {
+    /// Starts a recording on `sink` and writes the `uvdar` metadata record.
+    ///
+    /// `settings` must have been validated ([`WriterSettings::validate`]).
+    pub fn new(sink: W, settings: &WriterSettings, meta: &RecordingMetadata) -> McapResult<Self> {
+        let level = match settings.compression {
+            Compression::Zstd => 1,
+            Compression::Lz4 | Compression::None => 0,
+        };
+        let options = WriteOptions::new()
+            .compression(settings.compression.to_mcap())
+            .compression_level(level)
+            .compression_threads(0)
+            .chunk_size(Some(settings.chunk_size))
+            .calculate_chunk_crcs(settings.chunk_crcs)
+            // Chunk CRCs already cover the content; a second CRC over the compressed bytes would
+            // double the crc32 work on an A9 that has no CRC instructions.
+            .calculate_data_section_crc(false)
+            .library(concat!("uvdar-record ", env!("CARGO_PKG_VERSION")));
+        let mut mcap = options.create(sink)?;
+        mcap.write_metadata(&Metadata { name: "uvdar".into(), metadata: meta.to_map() })?;
+        Ok(Self {
+            mcap,
+            settings: settings.clone(),
+            channels: [None; 7],
+            sequence: [0; 7],
+            images_offered: 0,
+            last_flush_wall: Instant::now(),
+            last_flush_log: None,
+            dirty: false,
+            stats: WriterStats::default(),
+        })
+    }
+
+    /// Counters so far.
+    pub fn stats(&self) -> WriterStats {
+        self.stats
+    }
+
+    fn channel(&mut self, topic: Topic) -> McapResult<u16> {
+        if let Some(id) = self.channels[topic.index()] {
+            return Ok(id);
+        }
+        // Every schema name is defined in proto/ (checked by the tests of `proto`).
+        let data = schema_data(topic.schema()).unwrap_or_default();
+        let schema = self.mcap.add_schema(topic.schema(), "protobuf", &data)?;
+        let id = self.mcap.add_channel(schema, topic.name(), "protobuf", &BTreeMap::new())?;
+        self.channels[topic.index()] = Some(id);
+        Ok(id)
+    }
+
+    fn put(&mut self, topic: Topic, log_time: u64, data: &[u8]) -> McapResult<()> {
+        let channel_id = self.channel(topic)?;
+        let seq = &mut self.sequence[topic.index()];
+        *seq = seq.wrapping_add(1);
+        let header = MessageHeader { channel_id, sequence: *seq, log_time, publish_time: log_time };
+        self.mcap.write_to_known_channel(&header, data)?;
+        self.dirty = true;
+        self.stats.messages += 1;
+        self.stats.first_log_ns.get_or_insert(log_time);
+        self.stats.last_log_ns = Some(self.stats.last_log_ns.map_or(log_time, |l| l.max(log_time)));
+        Ok(())
+    }
+
+    /// Writes every message of one frame (all with the frame's log time), then flushes if due.
+    ///
+    /// `recorder_dropped` and `note` go into the frame's status message, if it has one.
+    pub fn write_frame(
+        &mut self,
+        rec: &mut FrameRecord,
+        recorder_dropped: u64,
+        note: &str,
+    ) -> McapResult<()> {
+        let t = rec.log_time_ns;
+        if let Some(img) = rec.image.as_mut() {
+            let keep = self.images_offered % u64::from(self.settings.image_every) == 0;
+            self.images_offered += 1;
+            if keep {
+                let bytes = encode::raw_image_in_place(img, t);
+                let channel_id = self.channel(Topic::Image)?;
+                let seq = &mut self.sequence[Topic::Image.index()];
+                *seq = seq.wrapping_add(1);
+                let header =
+                    MessageHeader { channel_id, sequence: *seq, log_time: t, publish_time: t };
+                self.mcap.write_to_known_channel(&header, bytes)?;
+                self.dirty = true;
+                self.stats.messages += 1;
+                self.stats.images += 1;
+            }
+        }
+        self.put(Topic::Annotations, t, &encode::annotations(rec).encode_to_vec())?;
+        self.put(Topic::Detections, t, &encode::detections(rec).encode_to_vec())?;
+        if let Some(list) = &rec.blinkers {
+            self.put(Topic::Blinkers, t, &encode::blinkers(rec.frame, t, list).encode_to_vec())?;
+        }
+        if let Some(list) = &rec.truth {
+            self.put(Topic::Truth, t, &encode::truth(rec.frame, t, list).encode_to_vec())?;
+        }
+        if let Some(s) = &rec.status {
+            let msg = encode::status(t, s, recorder_dropped, note);
+            self.put(Topic::Status, t, &msg.encode_to_vec())?;
+        }
+        self.stats.frames += 1;
+        self.flush_if_due(t)
+    }
+
+    /// Writes one `/log` line.
+    pub fn write_log(&mut self, rec: &LogRecord) -> McapResult<()> {
+        self.put(Topic::Log, rec.log_time_ns, &encode::log(rec).encode_to_vec())
+    }
+
+    /// Writes a metadata record (closes the current chunk).
+    pub fn write_metadata(&mut self, name: &str, map: BTreeMap<String, String>) -> McapResult<()> {
+        self.mcap.write_metadata(&Metadata { name: name.into(), metadata: map })
+    }
+
+    fn flush_if_due(&mut self, log_time: u64) -> McapResult<()> {
+        let interval = self.settings.flush_interval;
+        let log_due = match self.last_flush_log {
+            Some(last) => Duration::from_nanos(log_time.saturating_sub(last)) >= interval,
+            None => {
+                self.last_flush_log = Some(log_time);
+                false
+            }
+        };
+        if log_due || self.last_flush_wall.elapsed() >= interval {
+            self.flush()?;
+            self.last_flush_log = Some(log_time);
+        }
+        Ok(())
+    }
+
+    /// Flushes when messages are waiting and the last flush is a flush interval (wall time) old:
+    /// call this when no frame has arrived for a while, so a stalled camera still gets its last
+    /// frames onto the card.
+    pub fn flush_if_stale(&mut self) -> McapResult<bool> {
+        if self.dirty && self.last_flush_wall.elapsed() >= self.settings.flush_interval {
+            self.flush()?;
+            return Ok(true);
+        }
+        Ok(false)
+    }
+
+    /// Closes the current chunk and flushes the sink (which syncs, for files that ask for it).
+    pub fn flush(&mut self) -> McapResult<()> {
+        self.mcap.flush()?;
+        self.dirty = false;
+        self.last_flush_wall = Instant::now();
+        self.stats.flushes += 1;
+        Ok(())
+    }
+
+    /// Writes the summary and footer and returns the sink (flushed).
+    pub fn finish(mut self) -> McapResult<W> {
+        self.mcap.finish()?;
+        let mut sink = self.mcap.into_inner();
+        sink.flush()?;
+        Ok(sink)
+    }
+}
