@@ -5,6 +5,7 @@
 # ${UVDAR_LAB:-<repo>/.lab}/linux-source-6.1:
 #   arch/arm/boot/dts      socfpga dtsi files and the DE0-Nano-SoC board tree (make -C dts)
 #   include/dt-bindings    GIC/IRQ/reset/clock macros used by the dts files
+#   include/uapi/linux/input-event-codes.h   target of dt-bindings/input/linux-event-codes.h
 #   scripts/checkpatch.pl, scripts/spelling.txt, scripts/const_structs.checkpatch   (kmod checks)
 #   drivers/tty/serial/xilinx_uartps.c                                               (QEMU zynq console)
 # The .deb is fetched with `apt-get download` (no root needed, nothing installed on the host)
@@ -21,6 +22,7 @@ pkg=linux-source-6.1
 members=(
 	arch/arm/boot/dts
 	include/dt-bindings
+	include/uapi/linux/input-event-codes.h
 	scripts/checkpatch.pl
 	scripts/spelling.txt
 	scripts/const_structs.checkpatch

@@ -1,0 +1,107 @@
+# SPDX-License-Identifier: GPL-2.0 OR MIT
+#
+# Device-tree blobs for the DE10-Nano and for the QEMU guest tests.
+#
+#   make -C dts              build every blob into $(O) (default $(UVDAR_LAB)/dts)
+#   make -C dts validate     dt-doc-validate the bindings, dt-validate every blob against them
+#   make -C dts clean
+#
+# Inputs: linux-source-6.1 as extracted by scripts/setup.d/30-linux-source.sh (the socfpga and
+# vexpress .dtsi files and include/dt-bindings), qemu-system-arm (virt dumps its own tree) and
+# fdtoverlay/dtc from device-tree-compiler. The dtschema venv comes from 35-dtschema.sh.
+#
+# Warnings: dtc runs with all of its default checks on and any output is an error, except
+# simple_bus_reg, which six nodes of linux-source-6.1's socfpga.dtsi fail (/soc children
+# without reg, "l3regs@0xff800000"); the kernel's own build disables it too unless W=1.
+# scripts/test.d/50-dts.sh rebuilds with it on and checks every such warning comes from
+# socfpga.dtsi, not from our files. Upstream base trees (QEMU's virt dump, vexpress-v2p-ca9)
+# are never recompiled: our parts are compiled as overlays, warnings on, and merged with
+# fdtoverlay, which does no checking of its own to be silent about.
+
+REPO ?= $(abspath $(CURDIR)/..)
+UVDAR_LAB ?= $(REPO)/.lab
+KSRC ?= $(UVDAR_LAB)/linux-source-6.1
+O ?= $(UVDAR_LAB)/dts
+VENV ?= $(UVDAR_LAB)/venv-tools
+
+CPP ?= cpp
+DTC ?= dtc
+FDTOVERLAY ?= fdtoverlay
+QEMU ?= qemu-system-arm
+# The virt tree depends on -cpu and -smp; the guest tests must boot with the same ones.
+QEMU_VIRT_OPTS ?= -cpu cortex-a15 -smp 2 -m 512
+
+DTC_WARN ?= -Wno-simple_bus_reg
+DTC_FLAGS = -I dts -O dtb -b 0 $(DTC_WARN)
+CPP_FLAGS = -nostdinc -undef -D__DTS__ -x assembler-with-cpp -P \
+	-I $(CURDIR) -I $(CURDIR)/qemu -I $(KSRC)/arch/arm/boot/dts -I $(KSRC)/include
+
+BOARD := socfpga_cyclone5_de10nano_uvdar
+BLOBS := $(O)/$(BOARD).dtb $(O)/qemu-zynq-a9-uvdar.dtb \
+	$(O)/qemu-virt-uvdar.dtb $(O)/qemu-vexpress-a9-uvdar.dtb
+BINDINGS := $(wildcard $(CURDIR)/bindings/*.yaml)
+
+all: $(BLOBS)
+
+# preprocess+compile SRC into DST; dtc's stderr is collected and any line in it fails the build
+define compile
+	@mkdir -p $(dir $(2))
+	$(CPP) $(CPP_FLAGS) -o $(2).pp $(1)
+	$(DTC) $(DTC_FLAGS) $(3) -o $(2) $(2).pp 2>$(2).log || { cat $(2).log >&2; rm -f $(2); exit 1; }
+	@if [ -s $(2).log ]; then cat $(2).log >&2; rm -f $(2); echo "dtc reported warnings for $(1)" >&2; exit 1; fi
+endef
+
+$(KSRC)/arch/arm/boot/dts/socfpga.dtsi:
+	@echo "missing $(KSRC): run scripts/setup (scripts/setup.d/30-linux-source.sh)" >&2; exit 1
+
+$(O)/$(BOARD).dtb: $(BOARD).dts socfpga_cyclone5_uvdar.dtsi $(KSRC)/arch/arm/boot/dts/socfpga.dtsi
+	$(call compile,$<,$@)
+
+$(O)/qemu-zynq-a9-uvdar.dtb: qemu/zynq-a9-uvdar.dts $(KSRC)/arch/arm/boot/dts/socfpga.dtsi
+	$(call compile,$<,$@)
+
+# Overlays: -@ is not needed, the fragments address their targets by path. The one check an
+# overlay cannot pass alone is interrupts_property (the interrupt parent is the base tree's root
+# property), so it is off here and run on the merged tree instead (check_merged below).
+$(O)/qemu/%.dtbo: qemu/%.dtso qemu/%.dtsi $(KSRC)/arch/arm/boot/dts/socfpga.dtsi
+	$(call compile,$<,$@,-Wno-interrupts_property)
+
+$(O)/qemu/virt-base.dtb:
+	@mkdir -p $(dir $@)
+	$(QEMU) -M virt,dumpdtb=$@ $(QEMU_VIRT_OPTS) -nographic -nic none >/dev/null
+
+# The upstream vexpress tree, built the way the kernel builds it (its W=0 warning set), since it
+# is not ours to fix; Debian's vexpress-v2p-ca9.dtb comes from the same source.
+$(O)/qemu/vexpress-base.dtb: $(KSRC)/arch/arm/boot/dts/socfpga.dtsi
+	@mkdir -p $(dir $@)
+	$(CPP) $(CPP_FLAGS) -o $@.pp $(KSRC)/arch/arm/boot/dts/vexpress-v2p-ca9.dts
+	$(DTC) -I dts -O dtb -b 0 -q -o $@ $@.pp
+
+# Merge, then run all of dtc's checks on the merged tree and fail on any that names one of our
+# nodes (uvdar-*). The base trees' own findings are left out: a tree read back from a blob has
+# plain numbers where its source had phandle references, which some checks then flag.
+define check_merged
+	$(DTC) -I dtb -O dtb -o /dev/null $(1) 2>$(1).log || { cat $(1).log >&2; rm -f $(1); exit 1; }
+	@if grep uvdar $(1).log >&2; then rm -f $(1); echo "dtc reported warnings for our nodes in $(1)" >&2; exit 1; fi
+endef
+
+$(O)/qemu-virt-uvdar.dtb: $(O)/qemu/virt-base.dtb $(O)/qemu/uvdar-virt.dtbo
+	$(FDTOVERLAY) -i $< -o $@ $(O)/qemu/uvdar-virt.dtbo
+	$(call check_merged,$@)
+
+$(O)/qemu-vexpress-a9-uvdar.dtb: $(O)/qemu/vexpress-base.dtb $(O)/qemu/uvdar-vexpress-a9.dtbo
+	$(FDTOVERLAY) -i $< -o $@ $(O)/qemu/uvdar-vexpress-a9.dtbo
+	$(call check_merged,$@)
+
+# dt-schema: the bindings are checked as schemas, then every blob is checked against them
+# (dtschema's core schemas also check the root, reserved-memory and other generic nodes).
+validate: $(BLOBS)
+	@test -x $(VENV)/bin/dt-validate || { echo "missing $(VENV): run scripts/setup (35-dtschema.sh)" >&2; exit 1; }
+	$(VENV)/bin/dt-doc-validate $(BINDINGS)
+	$(VENV)/bin/dt-mk-schema -j $(BINDINGS) >$(O)/processed-schema.json
+	$(VENV)/bin/dt-validate -s $(O)/processed-schema.json $(BLOBS)
+
+clean:
+	rm -rf $(O)
+
+.PHONY: all validate clean
