@@ -66,7 +66,7 @@ struct uvdar_irq_line {
  * struct uvdar_irq_window - one mmap()able register window
  * @phys: physical base address (page aligned)
  * @size: size in bytes (page aligned)
- * @offset: mmap() offset at which the window starts
+ * @offset: mmap() offset at which the window starts (its physical address)
  * @name: the window's name from reg-names
  */
 struct uvdar_irq_window {
@@ -537,7 +537,6 @@ static int uvdar_irq_probe_windows(struct platform_device *pdev,
 	struct device *dev = &pdev->dev;
 	struct uvdar_irq_window *win;
 	struct resource *res;
-	u64 offset = 0;
 	u32 i;
 
 	for (i = 0; (res = platform_get_resource(pdev, IORESOURCE_MEM, i)); i++) {
@@ -550,8 +549,8 @@ static int uvdar_irq_probe_windows(struct platform_device *pdev,
 		win = &udev->windows[i];
 		win->phys = res->start;
 		win->size = resource_size(res);
-		win->offset = offset;
-		offset += win->size;
+		/* Indexed by physical address like /dev/mem: one mapping code for both. */
+		win->offset = win->phys;
 		/* Without reg-names the resource carries the node name. */
 		strscpy(win->name, res->name ?: "", sizeof(win->name));
 	}

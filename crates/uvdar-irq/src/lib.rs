@@ -1,2 +1,36 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! User-space client of the uvdar_irq kernel module's event ABI
+//! User-space client of the uvdar_irq kernel module's event ABI.
+//!
+//! [`IrqDevice`] opens either the module's character device (`/dev/uvdar-irq`) or the FPGA
+//! twin's `DEVROOT/uvdar-irq.sock` (a SOCK_SEQPACKET socket whose first packet is the line
+//! table and every further packet one 24-byte `struct uvdar_irq_event`). Both yield the same
+//! typed [`Event`]s with per-line sequence-gap accounting; the descriptor is non-blocking and
+//! implements [`AsRawFd`](std::os::fd::AsRawFd) for mio/epoll.
+//!
+//! ```no_run
+//! use std::time::Duration;
+//! let mut dev = uvdar_irq::IrqDevice::open("/dev/uvdar-irq")?;
+//! let frame = dev.line("frame")?.index;
+//! while let Some(ev) = dev.next_event(Some(Duration::from_secs(1)))? {
+//!     if ev.line == frame && ev.masked {
+//!         // service the FPGA source, then re-arm the level line
+//!         dev.enable(frame)?;
+//!     }
+//! }
+//! # Ok::<(), uvdar_irq::IrqError>(())
+//! ```
+//!
+//! [`abi`] mirrors `kmod/include/uapi/uvdar_irq.h` with compile-time layout assertions;
+//! [`endpoint`] is the serving side of the socket protocol, for the twin and for tests.
+#![deny(unsafe_code)]
+
+pub mod abi;
+mod device;
+pub mod endpoint;
+mod error;
+pub mod sys;
+mod types;
+
+pub use device::{parse_line_table, IrqDevice, LINE_TABLE_TIMEOUT};
+pub use error::IrqError;
+pub use types::{Counters, Event, Line, ReaderStats, Trigger, Window};

@@ -104,10 +104,12 @@ struct uvdar_irq_counters {
  * @padding: reserved, always 0
  * @phys: out: physical base address
  * @size: out: size in bytes (a multiple of the page size)
- * @mmap_offset: out: the offset to pass to mmap() for this window
+ * @mmap_offset: out: the offset to pass to mmap() for this window; equal to @phys, the
+ *	device is indexed by physical address like /dev/mem so one mapping code serves both
  * @name: out: the window's name from reg-names, NUL terminated
  *
- * A mapping must lie inside one window; it is uncached (device memory).
+ * A mapping must be shared and lie inside one window; it is uncached (device memory).
+ * Anything else gives -EINVAL.
  */
 struct uvdar_irq_window_info {
 	__u32 index;
