@@ -1,0 +1,333 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! The production engine: exact reference outputs without the image-sized Hough space.
+//!
+//! What the reference computes from its 4D space is, per touched pixel, the maximum over the
+//! `P·Y` cells and the first cell reaching it (§6); everything after flattening reads only those
+//! two matrices. So this engine builds the Hough space **one image row at a time**:
+//!
+//! - The votes landing on row `y` come from the (frame, point) pairs whose mask layer reaches
+//!   `y`; each mask is stored row by row, so a pair contributes one contiguous run of
+//!   pre-encoded offsets (`(dx + c) << shift | z`) to the row.
+//! - The row's counters (`W · 2^shift` `u32`, 770 KB for 752 px and 256 cells) are never cleared:
+//!   each row gets a fresh *epoch* base `B`, a counter `< B` counts as 0, and a vote stores
+//!   `max(counter, B) + 1`. Between rows `B` grows by one more than the largest possible count.
+//! - The per-pixel maximum and its first cell are maintained while voting (a counter that
+//!   reaches the current maximum with a smaller cell index takes it over), which yields exactly
+//!   the reference's "first strictly greater" scan without scanning 256 cells per pixel.
+//! - Only pixels reaching `hough_thresh` can become peaks (§8), so they are kept as a
+//!   raster-ordered candidate list; nullification and the greedy search work on that list.
+//!
+//! State is O(W·2^shift + W·H bytes) — about 2 MiB for the FPGA configuration — and nothing is
+//! allocated per frame once the buffers have grown to the largest frame seen.
+
+use crate::config::Config;
+use crate::engine::{Core, Engine, FrameError};
+use crate::result::{FlatStats, Results};
+use crate::Point;
+
+/// A (frame, point) pair whose mask layer reaches rows `y0..=y1`.
+#[derive(Debug, Clone, Copy)]
+struct Pair {
+    y0: i32,
+    y1: i32,
+    t: u32,
+    p: Point,
+}
+
+/// A pixel whose flattened maximum reaches `hough_thresh`, in raster order.
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    pix: u32,
+    value: u32,
+}
+
+/// The production tracker used by the daemon.
+#[derive(Debug, Clone)]
+pub struct Tracker {
+    core: Core,
+    /// Row-major encoded masks: `offs[row_start[t][dy + c] .. row_start[t][dy + c + 1]]`.
+    offs: Vec<u32>,
+    row_start: Vec<u32>,
+    /// Per layer: (dy_min, dy_max, dx_min, dx_max), `None` for an empty layer.
+    extent: Vec<Option<(i32, i32, i32, i32)>>,
+    shift: u32,
+    counts: Vec<u32>,
+    row_max: Vec<u32>,
+    row_arg: Vec<u8>,
+    epoch: u32,
+    pairs: Vec<Pair>,
+    active: Vec<Pair>,
+    cands: Vec<Candidate>,
+    peaks: Vec<(Point, u32)>,
+    flat_stats: bool,
+}
+
+impl Tracker {
+    /// Build the tracker (resolution set, accumulator empty, as blink_processor leaves it).
+    pub fn new(config: Config) -> Self {
+        let core = Core::new(config);
+        let shift = core.config.cells().next_power_of_two().trailing_zeros();
+        let c = core.tables.center as i32;
+        let rows = core.tables.mask_width;
+        let mut offs = Vec::with_capacity(core.masks.total_entries());
+        let mut row_start = Vec::with_capacity(core.masks.len() * (rows + 1));
+        let mut extent = Vec::with_capacity(core.masks.len());
+        for t in 0..core.masks.len() {
+            let layer = core.masks.layer(t);
+            // Entries are sorted by (dy, dx, z): each mask row is a contiguous, dx-sorted run.
+            let mut e = layer.iter().peekable();
+            for dy in -c..=c {
+                row_start.push(offs.len() as u32);
+                while let Some(m) = e.next_if(|m| i32::from(m.dy) == dy) {
+                    offs.push(((i32::from(m.dx) + c) as u32) << shift | u32::from(m.z));
+                }
+            }
+            row_start.push(offs.len() as u32);
+            extent.push((!layer.is_empty()).then(|| {
+                let dys = layer.iter().map(|m| i32::from(m.dy));
+                let dxs = layer.iter().map(|m| i32::from(m.dx));
+                (
+                    dys.clone().min().unwrap_or(0),
+                    dys.max().unwrap_or(0),
+                    dxs.clone().min().unwrap_or(0),
+                    dxs.max().unwrap_or(0),
+                )
+            }));
+        }
+        let w = core.config.width();
+        Self {
+            offs,
+            row_start,
+            extent,
+            shift,
+            counts: vec![0; w << shift],
+            row_max: vec![0; w],
+            row_arg: vec![0; w],
+            epoch: 0,
+            pairs: Vec::new(),
+            active: Vec::new(),
+            cands: Vec::new(),
+            peaks: Vec::new(),
+            flat_stats: false,
+            core,
+        }
+    }
+
+    /// Whether [`compute`](Engine::compute) also reports [`FlatStats`](crate::FlatStats)
+    /// (touched pixels, maxima sum/max and the flattening hash). They are diagnostics only and
+    /// cost about as much as the rest of the flattening, so they are off by default.
+    pub fn set_flat_stats(&mut self, on: bool) {
+        self.flat_stats = on;
+    }
+
+    /// The encoded mask run of layer `t`, row offset `dy`.
+    fn run(&self, t: usize, dy: i32) -> (usize, usize) {
+        let rows = self.core.tables.mask_width;
+        let k = t * (rows + 1) + (dy + self.core.tables.center as i32) as usize;
+        (self.row_start[k] as usize, self.row_start[k + 1] as usize)
+    }
+
+    /// Collect the voting pairs (layer 0 is empty: the newest frame never votes), sorted by
+    /// first row. Returns the largest possible count of one cell.
+    fn collect_pairs(&mut self) -> u32 {
+        let h = self.core.config.height() as i32;
+        self.pairs.clear();
+        for (t, frame) in self.core.acc.frames().enumerate() {
+            let Some((dy0, dy1, _, _)) = self.extent[t] else {
+                continue;
+            };
+            for &p in frame {
+                let (y0, y1) = ((p.y + dy0).max(0), (p.y + dy1).min(h - 1));
+                if y0 <= y1 {
+                    self.pairs.push(Pair {
+                        y0,
+                        y1,
+                        t: t as u32,
+                        p,
+                    });
+                }
+            }
+        }
+        self.pairs.sort_unstable_by_key(|q| q.y0);
+        u32::try_from(self.pairs.len()).unwrap_or(u32::MAX)
+    }
+
+    /// Vote and flatten every row; fills the index matrix, the candidates and the stats.
+    fn vote_and_flatten(&mut self, stats: &mut Option<FlatStats>) {
+        let max_count = self.collect_pairs();
+        let (w, h) = (
+            self.core.config.width() as i32,
+            self.core.config.height() as i32,
+        );
+        let thresh = self.core.config.hough_thresh();
+        let (shift, c) = (self.shift, self.core.tables.center as i32);
+        let zmask = (1u32 << shift) - 1;
+        let step = max_count.saturating_add(1);
+        self.cands.clear();
+        self.active.clear();
+        let mut next = 0;
+        for y in 0..h {
+            while next < self.pairs.len() && self.pairs[next].y0 == y {
+                self.active.push(self.pairs[next]);
+                next += 1;
+            }
+            self.active.retain(|q| q.y1 >= y);
+            if self.active.is_empty() {
+                continue;
+            }
+            if u32::MAX - self.epoch < step {
+                // Epoch space exhausted (after ~40 000 computations): start over from zero.
+                self.counts.fill(0);
+                self.row_max.fill(0);
+                self.epoch = 0;
+            }
+            let epoch = self.epoch;
+            let (mut x_lo, mut x_hi) = (w, -1);
+            for k in 0..self.active.len() {
+                let Pair { t, p, .. } = self.active[k];
+                let (s, e) = self.run(t as usize, y - p.y);
+                let mut run = &self.offs[s..e];
+                if run.is_empty() {
+                    continue;
+                }
+                let (_, _, dx0, dx1) = self.extent[t as usize].unwrap_or_default();
+                if p.x + dx0 < 0 || p.x + dx1 >= w {
+                    let col = |o: u32| (o >> shift) as i32 + p.x - c;
+                    let lo = run.partition_point(|&o| col(o) < 0);
+                    let hi = run.partition_point(|&o| col(o) < w);
+                    run = &run[lo..hi];
+                    if run.is_empty() {
+                        continue;
+                    }
+                }
+                x_lo = x_lo.min(p.x + dx0);
+                x_hi = x_hi.max(p.x + dx1);
+                let base = ((p.x - c) as isize) << shift;
+                for &off in run {
+                    let i = (base + off as isize) as usize;
+                    let v = self.counts[i].max(epoch) + 1;
+                    self.counts[i] = v;
+                    let x = i >> shift;
+                    let m = self.row_max[x];
+                    if v >= m {
+                        let z = (off & zmask) as u8;
+                        if v > m || z < self.row_arg[x] {
+                            self.row_max[x] = v;
+                            self.row_arg[x] = z;
+                        }
+                    }
+                }
+            }
+            let row = (y * w) as usize;
+            for x in x_lo.max(0)..=x_hi.min(w - 1) {
+                let m = self.row_max[x as usize];
+                if m <= epoch {
+                    continue;
+                }
+                let (value, z) = (m - epoch, self.row_arg[x as usize]);
+                let pix = row + x as usize;
+                self.core.index[pix] = z;
+                if let Some(s) = stats.as_mut() {
+                    s.add(pix as u64, value, z);
+                }
+                if value >= thresh {
+                    self.cands.push(Candidate {
+                        pix: pix as u32,
+                        value,
+                    });
+                }
+            }
+            self.epoch = epoch + step;
+        }
+    }
+
+    /// Zero the candidates on the (2r+1)² square around `(x, y)`.
+    fn suppress(cands: &mut [Candidate], w: usize, x: i32, y: i32, r: u32) {
+        let r = i64::from(r);
+        let (x0, x1) = (i64::from(x) - r, i64::from(x) + r);
+        let (y0, y1) = ((i64::from(y) - r).max(0), i64::from(y) + r);
+        let first = (y0 as u64).saturating_mul(w as u64);
+        let start = cands.partition_point(|c| u64::from(c.pix) < first);
+        for cand in &mut cands[start..] {
+            let (cy, cx) = (
+                i64::from(cand.pix) / w as i64,
+                i64::from(cand.pix) % w as i64,
+            );
+            if cy > y1 {
+                break;
+            }
+            if cx >= x0 && cx <= x1 {
+                cand.value = 0;
+            }
+        }
+    }
+
+    /// §7 step 4 and §8 on the candidate list.
+    fn search_peaks(&mut self, expected_matches: usize) {
+        let w = self.core.config.width();
+        let r = self.core.config.params().nullify_radius;
+        for p in self.core.acc.frame(0) {
+            Self::suppress(&mut self.cands, w, p.x, p.y, r);
+        }
+        self.peaks.clear();
+        for _ in 0..expected_matches {
+            // First strictly greater in raster order = first occurrence of the maximum.
+            let mut best: Option<Candidate> = None;
+            for &cand in &self.cands {
+                if cand.value > best.map_or(0, |b| b.value) {
+                    best = Some(cand);
+                }
+            }
+            // Every remaining candidate is ≥ hough_thresh; none left means the reference's
+            // remembered position holds a zeroed value and the search stops.
+            let Some(b) = best else { break };
+            let p = Point {
+                x: (b.pix as usize % w) as i32,
+                y: (b.pix as usize / w) as i32,
+            };
+            Self::suppress(&mut self.cands, w, p.x, p.y, r);
+            self.peaks.push((p, b.value));
+        }
+    }
+}
+
+impl Engine for Tracker {
+    fn config(&self) -> &Config {
+        &self.core.config
+    }
+
+    fn insert_frame(&mut self, points: &[Point]) -> Result<(), FrameError> {
+        self.core.insert_frame(points)
+    }
+
+    fn insert_empty_frames(&mut self, n: u64) {
+        self.core.acc.push_empty(n);
+    }
+
+    fn accumulator_size(&self) -> usize {
+        self.core.acc.len()
+    }
+
+    fn compute(&mut self) -> &Results {
+        if self.core.acc.is_empty() {
+            return self.core.finish_empty();
+        }
+        let expected_matches = self.core.acc.expected_matches();
+        let mut stats = self.flat_stats.then(FlatStats::new);
+        self.vote_and_flatten(&mut stats);
+        self.search_peaks(expected_matches);
+        self.core.finish(expected_matches, stats, &self.peaks)
+    }
+
+    fn state_bytes(&self) -> usize {
+        self.core.heap_bytes()
+            + (self.offs.capacity() + self.row_start.capacity()) * 4
+            + self.extent.capacity() * size_of::<Option<(i32, i32, i32, i32)>>()
+            + self.counts.capacity() * 4
+            + self.row_max.capacity() * 4
+            + self.row_arg.capacity()
+            + (self.pairs.capacity() + self.active.capacity()) * size_of::<Pair>()
+            + self.cands.capacity() * size_of::<Candidate>()
+            + self.peaks.capacity() * size_of::<(Point, u32)>()
+    }
+}
