@@ -1,2 +1,29 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! ARM DMA-330 (PL330) microcode assembler, disassembler, user-space driver and interpreter
+//! ARM DMA-330 (PL330) microcode assembler, disassembler, user-space driver and interpreter.
+//!
+//! Layers, bottom up:
+//! - [`isa`]: the instruction set as a typed enum with byte-exact encode/decode;
+//!   [`ccr`]: the channel control register.
+//! - [`asm`]: a program builder with labels and loop patching; [`gen`]: copy, frame-copy,
+//!   peripheral-paced and completion-event programs; [`text`] / [`disasm`]: the text syntax.
+//! - [`regs`]: the register map; [`driver`]: starting channels through the debug interface,
+//!   waiting for completion, decoding and clearing faults, over a [`fpga_regs::RegisterBus`].
+//! - [`interp`]: executes programs against a [`interp::Memory`] with the semantics of QEMU's
+//!   PL330 model; [`sim`]: the whole DMAC as a register-level model built on it, for tests
+//!   and the FPGA twin.
+//!
+//! Cyclone V specifics (secure frame 0xFFE0_1000, resets, the kernel's pl330 driver) are in
+//! `docs/dma330.md`.
+
+pub mod asm;
+pub mod ccr;
+pub mod error;
+pub mod gen;
+pub mod interp;
+pub mod isa;
+pub mod regs;
+pub mod sim;
+
+pub use asm::{AsmError, ProgramBuilder};
+pub use error::{DecodeError, IsaError};
+pub use isa::{Channel, Event, Insn, Periph};
