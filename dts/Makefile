@@ -1,6 +1,10 @@
 # SPDX-License-Identifier: GPL-2.0 OR MIT
 #
 # Device-tree blobs for the DE10-Nano and for the QEMU guest tests.
+#   socfpga/   the board tree; Buildroot copies exactly this directory over the kernel's
+#              arch/arm/boot/dts (BR2_LINUX_KERNEL_CUSTOM_DTS_DIR), so keep only dts/dtsi here
+#   qemu/      fragments and a minimal tree for the kmod guest tests
+#   bindings/  dt-schema bindings (uvdar,uvdar-irq by kmod/, ikwzm,u-dma-buf here)
 #
 #   make -C dts              build every blob into $(O) (default $(UVDAR_LAB)/dts)
 #   make -C dts validate     dt-doc-validate the bindings, dt-validate every blob against them
@@ -34,7 +38,7 @@ QEMU_VIRT_OPTS ?= -cpu cortex-a15 -smp 2 -m 512
 DTC_WARN ?= -Wno-simple_bus_reg
 DTC_FLAGS = -I dts -O dtb -b 0 $(DTC_WARN)
 CPP_FLAGS = -nostdinc -undef -D__DTS__ -x assembler-with-cpp -P \
-	-I $(CURDIR) -I $(CURDIR)/qemu -I $(KSRC)/arch/arm/boot/dts -I $(KSRC)/include
+	-I $(CURDIR)/socfpga -I $(CURDIR)/qemu -I $(KSRC)/arch/arm/boot/dts -I $(KSRC)/include
 
 BOARD := socfpga_cyclone5_de10nano_uvdar
 BLOBS := $(O)/$(BOARD).dtb $(O)/qemu-zynq-a9-uvdar.dtb \
@@ -54,7 +58,7 @@ endef
 $(KSRC)/arch/arm/boot/dts/socfpga.dtsi:
 	@echo "missing $(KSRC): run scripts/setup (scripts/setup.d/30-linux-source.sh)" >&2; exit 1
 
-$(O)/$(BOARD).dtb: $(BOARD).dts socfpga_cyclone5_uvdar.dtsi $(KSRC)/arch/arm/boot/dts/socfpga.dtsi
+$(O)/$(BOARD).dtb: socfpga/$(BOARD).dts socfpga/socfpga_cyclone5_uvdar.dtsi $(KSRC)/arch/arm/boot/dts/socfpga.dtsi
 	$(call compile,$<,$@)
 
 $(O)/qemu-zynq-a9-uvdar.dtb: qemu/zynq-a9-uvdar.dts $(KSRC)/arch/arm/boot/dts/socfpga.dtsi
@@ -93,13 +97,10 @@ $(O)/qemu-vexpress-a9-uvdar.dtb: $(O)/qemu/vexpress-base.dtb $(O)/qemu/uvdar-vex
 	$(FDTOVERLAY) -i $< -o $@ $(O)/qemu/uvdar-vexpress-a9.dtbo
 	$(call check_merged,$@)
 
-# dt-schema: the bindings are checked as schemas, then every blob is checked against them
-# (dtschema's core schemas also check the root, reserved-memory and other generic nodes).
+# dt-schema: the bindings are checked as schemas, then every blob against them (validate.sh says
+# which findings count).
 validate: $(BLOBS)
-	@test -x $(VENV)/bin/dt-validate || { echo "missing $(VENV): run scripts/setup (35-dtschema.sh)" >&2; exit 1; }
-	$(VENV)/bin/dt-doc-validate $(BINDINGS)
-	$(VENV)/bin/dt-mk-schema -j $(BINDINGS) >$(O)/processed-schema.json
-	$(VENV)/bin/dt-validate -s $(O)/processed-schema.json $(BLOBS)
+	UVDAR_LAB=$(UVDAR_LAB) $(CURDIR)/validate.sh -v $(VENV) -o $(O) $(BLOBS)
 
 clean:
 	rm -rf $(O)
