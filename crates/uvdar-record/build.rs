@@ -18,9 +18,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("cargo:rerun-if-changed={}", root.join("foxglove").display());
     // No source info: the descriptors go into every recording and should stay small.
     let mut compiler = protox::Compiler::new([&root])?;
-    compiler.include_imports(true).include_source_info(false).open_files(files)?;
+    compiler
+        .include_imports(true)
+        .include_source_info(false)
+        .open_files(files)?;
     let out = PathBuf::from(std::env::var("OUT_DIR")?);
-    std::fs::write(out.join("descriptors.bin"), compiler.encode_file_descriptor_set())?;
+    std::fs::write(
+        out.join("descriptors.bin"),
+        compiler.encode_file_descriptor_set(),
+    )?;
     let fds = compiler.file_descriptor_set();
     prost_build::Config::new().compile_fds(fds)?;
     Ok(())

@@ -78,7 +78,11 @@ impl WriterSettings {
     /// Checks every value.
     pub fn validate(&self) -> Result<(), RecordError> {
         if !(MIN_CHUNK_SIZE..=MAX_CHUNK_SIZE).contains(&self.chunk_size) {
-            return Err(invalid("chunk_size", self.chunk_size, "must be 1 MiB to 4 MiB"));
+            return Err(invalid(
+                "chunk_size",
+                self.chunk_size,
+                "must be 1 MiB to 4 MiB",
+            ));
         }
         if self.flush_interval.is_zero() || self.flush_interval > Duration::from_secs(1) {
             return Err(invalid(
@@ -132,7 +136,11 @@ impl RecorderConfig {
     pub fn validate(&self) -> Result<(), RecordError> {
         self.writer.validate()?;
         if self.prefix.is_empty() || self.prefix.contains('/') {
-            return Err(invalid("prefix", &self.prefix, "must be a non-empty file name part"));
+            return Err(invalid(
+                "prefix",
+                &self.prefix,
+                "must be a non-empty file name part",
+            ));
         }
         if let Some(b) = self.rotate_bytes {
             if b < 4 * MAX_CHUNK_SIZE {
@@ -141,7 +149,11 @@ impl RecorderConfig {
         }
         if let Some(d) = self.rotate_duration {
             if d < Duration::from_secs(1) {
-                return Err(invalid("rotate_duration", format!("{d:?}"), "must be at least 1 s"));
+                return Err(invalid(
+                    "rotate_duration",
+                    format!("{d:?}"),
+                    "must be at least 1 s",
+                ));
             }
         }
         if self.queue_depth == 0 {
@@ -152,7 +164,11 @@ impl RecorderConfig {
 }
 
 fn invalid(name: &'static str, value: impl ToString, reason: &'static str) -> RecordError {
-    RecordError::InvalidSetting { name, value: value.to_string(), reason }
+    RecordError::InvalidSetting {
+        name,
+        value: value.to_string(),
+        reason,
+    }
 }
 
 #[cfg(test)]
@@ -161,7 +177,9 @@ mod tests {
 
     #[test]
     fn defaults_are_valid() {
-        RecorderConfig::new("/tmp/x").validate().expect("defaults validate");
+        RecorderConfig::new("/tmp/x")
+            .validate()
+            .expect("defaults validate");
     }
 
     #[test]

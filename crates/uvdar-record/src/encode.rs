@@ -19,7 +19,10 @@ pub const CAMERA_FRAME_ID: &str = "uvdar_camera";
 /// A log time in nanoseconds as a protobuf timestamp.
 pub fn timestamp(ns: u64) -> Timestamp {
     // Both parts fit: u64 ns / 1e9 < 2^35 and the remainder < 1e9.
-    Timestamp { seconds: (ns / 1_000_000_000) as i64, nanos: (ns % 1_000_000_000) as i32 }
+    Timestamp {
+        seconds: (ns / 1_000_000_000) as i64,
+        nanos: (ns % 1_000_000_000) as i32,
+    }
 }
 
 /// The inverse of [`timestamp`] (negative times clamp to 0).
@@ -84,7 +87,10 @@ fn color(r: f64, g: f64, b: f64) -> Option<Color> {
 
 fn point2(p: Pixel) -> Option<Point2> {
     // Pixel centres: the annotation origin is the top-left corner of the top-left pixel.
-    Some(Point2 { x: f64::from(p.x) + 0.5, y: f64::from(p.y) + 0.5 })
+    Some(Point2 {
+        x: f64::from(p.x) + 0.5,
+        y: f64::from(p.y) + 0.5,
+    })
 }
 
 fn circle(ts: Timestamp, at: Pixel, diameter: f64, rgb: (f64, f64, f64)) -> CircleAnnotation {
@@ -93,7 +99,12 @@ fn circle(ts: Timestamp, at: Pixel, diameter: f64, rgb: (f64, f64, f64)) -> Circ
         position: point2(at),
         diameter,
         thickness: 1.5,
-        fill_color: Some(Color { r: 0.0, g: 0.0, b: 0.0, a: 0.0 }),
+        fill_color: Some(Color {
+            r: 0.0,
+            g: 0.0,
+            b: 0.0,
+            a: 0.0,
+        }),
         outline_color: color(rgb.0, rgb.1, rgb.2),
         metadata: Vec::new(),
     }
@@ -119,7 +130,10 @@ pub fn blinker_rgb(id: i32) -> (f64, f64, f64) {
 /// POINTS annotation with all of them), blinkers (circle and an id label, `?` when unmatched).
 pub fn annotations(rec: &FrameRecord) -> ImageAnnotations {
     let ts = timestamp(rec.log_time_ns);
-    let mut a = ImageAnnotations { timestamp: Some(ts), ..Default::default() };
+    let mut a = ImageAnnotations {
+        timestamp: Some(ts),
+        ..Default::default()
+    };
     for &m in &rec.markers {
         a.circles.push(circle(ts, m, 7.0, (0.2, 1.0, 0.2)));
     }
@@ -142,11 +156,23 @@ pub fn annotations(rec: &FrameRecord) -> ImageAnnotations {
         a.circles.push(circle(ts, at, 11.0, rgb));
         a.texts.push(TextAnnotation {
             timestamp: Some(ts),
-            position: Some(Point2 { x: f64::from(b.x) + 7.0, y: f64::from(b.y) - 4.0 }),
-            text: if b.id >= 0 { b.id.to_string() } else { "?".into() },
+            position: Some(Point2 {
+                x: f64::from(b.x) + 7.0,
+                y: f64::from(b.y) - 4.0,
+            }),
+            text: if b.id >= 0 {
+                b.id.to_string()
+            } else {
+                "?".into()
+            },
             font_size: 12.0,
             text_color: color(rgb.0, rgb.1, rgb.2),
-            background_color: Some(Color { r: 0.0, g: 0.0, b: 0.0, a: 0.6 }),
+            background_color: Some(Color {
+                r: 0.0,
+                g: 0.0,
+                b: 0.0,
+                a: 0.6,
+            }),
             metadata: Vec::new(),
         });
     }
@@ -210,7 +236,12 @@ pub fn truth(frame: u64, log_time_ns: u64, list: &[EmitterRecord]) -> uvdar::Twi
         frame,
         emitters: list
             .iter()
-            .map(|e| uvdar::Emitter { id: e.id, x: e.x, y: e.y, visible: e.visible })
+            .map(|e| uvdar::Emitter {
+                id: e.id,
+                x: e.x,
+                y: e.y,
+                visible: e.visible,
+            })
             .collect(),
     }
 }
@@ -267,13 +298,22 @@ mod tests {
 
     #[test]
     fn in_place_raw_image_decodes_like_a_prost_message() {
-        for t in [0u64, 1, 999_999_999, 1_000_000_000, 1_765_620_000_123_456_789] {
+        for t in [
+            0u64,
+            1,
+            999_999_999,
+            1_000_000_000,
+            1_765_620_000_123_456_789,
+        ] {
             let pixels: Vec<u8> = (0..752 * 480).map(|i| (i % 251) as u8).collect();
             let mut img = Image::from_pixels(752, 480, &pixels).expect("size");
             let bytes = raw_image_in_place(&mut img, t).to_vec();
             let m = foxglove::RawImage::decode(bytes.as_slice()).expect("decodes");
             assert_eq!((m.width, m.height, m.step), (752, 480, 752));
-            assert_eq!((m.encoding.as_str(), m.frame_id.as_str()), ("mono8", CAMERA_FRAME_ID));
+            assert_eq!(
+                (m.encoding.as_str(), m.frame_id.as_str()),
+                ("mono8", CAMERA_FRAME_ID)
+            );
             assert_eq!(m.data, pixels);
             assert_eq!(timestamp_ns(&m.timestamp.unwrap_or_default()), t);
         }
@@ -318,7 +358,10 @@ mod tests {
         assert_eq!(b.blinkers[0].signal, "10");
         assert_eq!(b.blinkers[1].source, "hough");
         let d = detections(&rec);
-        assert_eq!((d.words[0].x, d.words[0].y, d.words[0].marker), (1, 2, true));
+        assert_eq!(
+            (d.words[0].x, d.words[0].y, d.words[0].marker),
+            (1, 2, true)
+        );
     }
 
     #[test]

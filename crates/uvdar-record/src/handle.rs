@@ -69,7 +69,9 @@ pub struct RecorderHandle {
 
 impl std::fmt::Debug for RecorderHandle {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("RecorderHandle").field("state", &self.state()).finish_non_exhaustive()
+        f.debug_struct("RecorderHandle")
+            .field("state", &self.state())
+            .finish_non_exhaustive()
     }
 }
 
@@ -78,8 +80,13 @@ impl RecorderHandle {
     /// the floor) are returned here, before any thread exists.
     pub fn spawn(config: RecorderConfig, meta: RecordingMetadata) -> Result<Self, RecordError> {
         config.validate()?;
-        let storage = DirStorage::new(&config.dir, config.writer.sync_on_flush)
-            .map_err(|source| RecordError::Create { path: config.dir.clone(), source })?;
+        let storage =
+            DirStorage::new(&config.dir, config.writer.sync_on_flush).map_err(|source| {
+                RecordError::Create {
+                    path: config.dir.clone(),
+                    source,
+                }
+            })?;
         Self::spawn_with(config, storage, meta)
     }
 
@@ -108,7 +115,12 @@ impl RecorderHandle {
             .name("recorder".into())
             .spawn(move || run(recorder, &rx, &worker, idle))
             .map_err(|source| RecordError::Spawn { source })?;
-        Ok(Self { tx: Some(tx), shared, thread: Some(thread), first_file })
+        Ok(Self {
+            tx: Some(tx),
+            shared,
+            thread: Some(thread),
+            first_file,
+        })
     }
 
     /// Queues a frame without blocking.
@@ -123,16 +135,24 @@ impl RecorderHandle {
     }
 
     fn enqueue(&self, item: Item, frame: u64) -> Result<(), Dropped> {
-        let not_recording = Dropped { frame, reason: DropReason::NotRecording };
+        let not_recording = Dropped {
+            frame,
+            reason: DropReason::NotRecording,
+        };
         if !self.shared.recording.load(Ordering::Acquire) {
             return Err(not_recording);
         }
-        let Some(tx) = &self.tx else { return Err(not_recording) };
+        let Some(tx) = &self.tx else {
+            return Err(not_recording);
+        };
         match tx.try_send(item) {
             Ok(()) => Ok(()),
             Err(TrySendError::Full(_)) => {
                 self.shared.dropped.fetch_add(1, Ordering::Relaxed);
-                Err(Dropped { frame, reason: DropReason::QueueFull })
+                Err(Dropped {
+                    frame,
+                    reason: DropReason::QueueFull,
+                })
             }
             Err(TrySendError::Disconnected(_)) => Err(not_recording),
         }
@@ -145,7 +165,11 @@ impl RecorderHandle {
 
     /// Recording (and which file) or stopped (and why) — for the daemon's status.
     pub fn state(&self) -> RecorderState {
-        self.shared.state.lock().unwrap_or_else(PoisonError::into_inner).clone()
+        self.shared
+            .state
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone()
     }
 
     /// The first file of this session.
@@ -162,14 +186,20 @@ impl RecorderHandle {
         // Closing the channel makes the thread finish after the frames already queued.
         drop(self.tx.take());
         let Some(thread) = self.thread.take() else {
-            return Err(RecordError::Panicked { path: self.first_file.clone() });
+            return Err(RecordError::Panicked {
+                path: self.first_file.clone(),
+            });
         };
-        let result = thread
-            .join()
-            .unwrap_or_else(|_| Err(RecordError::Panicked { path: self.first_file.clone() }));
+        let result = thread.join().unwrap_or_else(|_| {
+            Err(RecordError::Panicked {
+                path: self.first_file.clone(),
+            })
+        });
         let reason = match &result {
             Ok(s) => s.reason.clone(),
-            Err(e) => StopReason::WriteFailed { message: e.to_string() },
+            Err(e) => StopReason::WriteFailed {
+                message: e.to_string(),
+            },
         };
         self.shared.set_state(RecorderState::Stopped { reason });
         result

@@ -14,8 +14,10 @@ pub mod encode;
 pub mod error;
 pub mod handle;
 pub mod proto;
+pub mod read;
 pub mod record;
 pub mod recorder;
+pub mod recover;
 pub mod storage;
 pub mod writer;
 

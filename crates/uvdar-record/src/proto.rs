@@ -28,9 +28,10 @@ pub const DESCRIPTORS: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/descrip
 pub fn schema_data(full_name: &str) -> Option<Vec<u8>> {
     let all = FileDescriptorSet::decode(DESCRIPTORS).ok()?;
     let (package, name) = full_name.rsplit_once('.')?;
-    let file = all.file.iter().find(|f| {
-        f.package() == package && f.message_type.iter().any(|m| m.name() == name)
-    })?;
+    let file = all
+        .file
+        .iter()
+        .find(|f| f.package() == package && f.message_type.iter().any(|m| m.name() == name))?;
     let mut wanted: Vec<String> = Vec::new();
     collect(&all, file.name(), &mut wanted);
     let set = FileDescriptorSet {
@@ -76,9 +77,15 @@ mod tests {
     #[test]
     fn annotations_schema_has_all_imports_once() {
         let files = files_of("foxglove.ImageAnnotations");
-        assert_eq!(files.last().map(String::as_str), Some("foxglove/ImageAnnotations.proto"));
-        for f in ["foxglove/Color.proto", "foxglove/Point2.proto", "foxglove/TextAnnotation.proto"]
-        {
+        assert_eq!(
+            files.last().map(String::as_str),
+            Some("foxglove/ImageAnnotations.proto")
+        );
+        for f in [
+            "foxglove/Color.proto",
+            "foxglove/Point2.proto",
+            "foxglove/TextAnnotation.proto",
+        ] {
             assert_eq!(files.iter().filter(|n| *n == f).count(), 1, "{f}");
         }
     }

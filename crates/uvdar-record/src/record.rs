@@ -34,7 +34,11 @@ impl Image {
     /// the DMA ring slot, which the encoder then never copies again).
     pub fn zeroed(width: u32, height: u32) -> Self {
         let len = width as usize * height as usize;
-        Self { width, height, buf: vec![0; IMAGE_HEADROOM + len] }
+        Self {
+            width,
+            height,
+            buf: vec![0; IMAGE_HEADROOM + len],
+        }
     }
 
     /// An image from its pixels in row order, `width` bytes per row.
@@ -301,7 +305,10 @@ impl RecordingMetadata {
         m.insert("daemon_version".into(), self.daemon_version.clone());
         m.insert("config".into(), self.config.clone());
         let t = self.thresholds;
-        m.insert("thresholds".into(), format!("marker={} diff={} sun={}", t.marker, t.diff, t.sun));
+        m.insert(
+            "thresholds".into(),
+            format!("marker={} diff={} sun={}", t.marker, t.diff, t.sun),
+        );
         m.insert("fpga_design_id".into(), self.fpga_design_id.clone());
         if let Some(seed) = self.scene_seed {
             m.insert("scene_seed".into(), seed.to_string());
@@ -334,7 +341,10 @@ mod tests {
 
     #[test]
     fn metadata_map_has_seed_only_on_twin() {
-        let mut md = RecordingMetadata { daemon_version: "0.1.0".into(), ..Default::default() };
+        let mut md = RecordingMetadata {
+            daemon_version: "0.1.0".into(),
+            ..Default::default()
+        };
         assert!(!md.to_map().contains_key("scene_seed"));
         md.scene_seed = Some(42);
         assert_eq!(md.to_map()["scene_seed"], "42");

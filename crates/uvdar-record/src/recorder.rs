@@ -43,7 +43,10 @@ impl std::fmt::Display for StopReason {
         match self {
             Self::Requested => write!(f, "stopped on request"),
             Self::FreeSpace { free, floor } => {
-                write!(f, "stopped: free space {free} bytes below the floor of {floor} bytes")
+                write!(
+                    f,
+                    "stopped: free space {free} bytes below the floor of {floor} bytes"
+                )
             }
             Self::WriteFailed { message } => write!(f, "stopped: {message}"),
         }
@@ -103,7 +106,9 @@ pub struct Recorder<S: Storage> {
 
 impl<S: Storage> std::fmt::Debug for Recorder<S> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Recorder").field("files", &self.files).finish_non_exhaustive()
+        f.debug_struct("Recorder")
+            .field("files", &self.files)
+            .finish_non_exhaustive()
     }
 }
 
@@ -130,7 +135,10 @@ impl<S: Storage> Recorder<S> {
         };
         let free = r.free_bytes()?;
         if free < r.config.free_space_floor {
-            return Err(RecordError::BelowFloor { free, floor: r.config.free_space_floor });
+            return Err(RecordError::BelowFloor {
+                free,
+                floor: r.config.free_space_floor,
+            });
         }
         r.open_next()?;
         Ok(r)
@@ -139,7 +147,10 @@ impl<S: Storage> Recorder<S> {
     fn free_bytes(&self) -> Result<u64, RecordError> {
         self.storage
             .free_bytes()
-            .map_err(|source| RecordError::FreeSpace { path: self.config.dir.clone(), source })
+            .map_err(|source| RecordError::FreeSpace {
+                path: self.config.dir.clone(),
+                source,
+            })
     }
 
     fn open_next(&mut self) -> Result<(), RecordError> {
@@ -148,7 +159,10 @@ impl<S: Storage> Recorder<S> {
         let sink = self
             .storage
             .create(&name)
-            .map_err(|source| RecordError::Create { path: path.clone(), source })?;
+            .map_err(|source| RecordError::Create {
+                path: path.clone(),
+                source,
+            })?;
         let (counted, size) = Counted::new(sink);
         let mut meta = self.meta.clone();
         meta.extra.insert("part".into(), self.part.to_string());
@@ -157,10 +171,18 @@ impl<S: Storage> Recorder<S> {
             &self.config.writer,
             &meta,
         )
-        .map_err(|source| RecordError::Write { path: path.clone(), source })?;
+        .map_err(|source| RecordError::Write {
+            path: path.clone(),
+            source,
+        })?;
         self.part += 1;
         self.files.push(path.clone());
-        self.open = Some(OpenFile { writer, path, size, first_log_ns: None });
+        self.open = Some(OpenFile {
+            writer,
+            path,
+            size,
+            first_log_ns: None,
+        });
         self.last_flushes = 0;
         Ok(())
     }
@@ -168,9 +190,15 @@ impl<S: Storage> Recorder<S> {
     /// The current state.
     pub fn state(&self) -> RecorderState {
         match (&self.stopped, &self.open) {
-            (Some(reason), _) => RecorderState::Stopped { reason: reason.clone() },
-            (None, Some(o)) => RecorderState::Recording { path: o.path.clone() },
-            (None, None) => RecorderState::Stopped { reason: StopReason::Requested },
+            (Some(reason), _) => RecorderState::Stopped {
+                reason: reason.clone(),
+            },
+            (None, Some(o)) => RecorderState::Recording {
+                path: o.path.clone(),
+            },
+            (None, None) => RecorderState::Stopped {
+                reason: StopReason::Requested,
+            },
         }
     }
 
@@ -188,7 +216,9 @@ impl<S: Storage> Recorder<S> {
             return Ok(());
         }
         self.rotate_if_due(rec.log_time_ns)?;
-        let Some(open) = self.open.as_mut() else { return Ok(()) };
+        let Some(open) = self.open.as_mut() else {
+            return Ok(());
+        };
         open.first_log_ns.get_or_insert(rec.log_time_ns);
         if let Err(source) = open.writer.write_frame(rec, dropped, "") {
             return Err(self.fail(source));
@@ -220,9 +250,15 @@ impl<S: Storage> Recorder<S> {
     }
 
     fn fail(&mut self, source: mcap::McapError) -> RecordError {
-        let path = self.open.as_ref().map(|o| o.path.clone()).unwrap_or_default();
+        let path = self
+            .open
+            .as_ref()
+            .map(|o| o.path.clone())
+            .unwrap_or_default();
         let err = RecordError::Write { path, source };
-        self.stopped = Some(StopReason::WriteFailed { message: err.to_string() });
+        self.stopped = Some(StopReason::WriteFailed {
+            message: err.to_string(),
+        });
         // The file is torn: no finish (it would fail the same way); `recover` salvages it.
         if let Some(open) = self.open.take() {
             self.add_totals(open.writer.stats());
@@ -241,7 +277,9 @@ impl<S: Storage> Recorder<S> {
 
     /// After each flush (at most once per flush interval): check the free-space floor.
     fn after_write(&mut self, log_time_ns: u64) -> Result<(), RecordError> {
-        let Some(open) = self.open.as_ref() else { return Ok(()) };
+        let Some(open) = self.open.as_ref() else {
+            return Ok(());
+        };
         let flushes = open.writer.stats().flushes;
         if flushes == self.last_flushes {
             return Ok(());
@@ -265,7 +303,9 @@ impl<S: Storage> Recorder<S> {
     }
 
     fn rotate_if_due(&mut self, log_time_ns: u64) -> Result<(), RecordError> {
-        let Some(open) = self.open.as_ref() else { return Ok(()) };
+        let Some(open) = self.open.as_ref() else {
+            return Ok(());
+        };
         let by_size = self
             .config
             .rotate_bytes
@@ -283,7 +323,9 @@ impl<S: Storage> Recorder<S> {
 
     /// Finishes the open file, with a closing `uvdar.recorder` metadata record.
     fn finish_open(&mut self, reason: &StopReason, dropped: u64) -> Result<(), RecordError> {
-        let Some(mut open) = self.open.take() else { return Ok(()) };
+        let Some(mut open) = self.open.take() else {
+            return Ok(());
+        };
         let stats = open.writer.stats();
         self.add_totals(stats);
         let map = BTreeMap::from([

@@ -32,14 +32,20 @@ impl DirStorage {
     /// Uses `dir` (created if missing).
     pub fn new(dir: &Path, sync: bool) -> io::Result<Self> {
         std::fs::create_dir_all(dir)?;
-        Ok(Self { dir: dir.to_owned(), sync })
+        Ok(Self {
+            dir: dir.to_owned(),
+            sync,
+        })
     }
 }
 
 impl Storage for DirStorage {
     fn create(&mut self, name: &str) -> io::Result<Box<dyn Sink>> {
         let file = File::create(self.dir.join(name))?;
-        Ok(Box::new(SyncFile { file, sync: self.sync }))
+        Ok(Box::new(SyncFile {
+            file,
+            sync: self.sync,
+        }))
     }
 
     fn free_bytes(&self) -> io::Result<u64> {
@@ -92,7 +98,14 @@ pub(crate) struct Counted<S> {
 impl<S> Counted<S> {
     pub(crate) fn new(inner: S) -> (Self, Arc<AtomicU64>) {
         let size = Arc::new(AtomicU64::new(0));
-        (Self { inner, pos: 0, size: Arc::clone(&size) }, size)
+        (
+            Self {
+                inner,
+                pos: 0,
+                size: Arc::clone(&size),
+            },
+            size,
+        )
     }
 }
 

@@ -100,8 +100,8 @@ pub struct WriterStats {
 
 /// Writes the frames of one recording into an MCAP file.
 ///
-/// Compression runs on the calling thread (no zstd worker threads), chunks close at the
-/// configured size, and [`RecordingWriter::write_frame`] flushes (closing the chunk) at least
+/// Compression runs on the calling thread (no zstd worker threads), chunks close between frames
+/// once they hold the configured size, and [`RecordingWriter::write_frame`] flushes (closing the chunk) at least
 /// once per flush interval of wall time or of log time, so a crash loses at most that much.
 pub struct RecordingWriter<W: Write + Seek> {
     mcap: mcap::Writer<W>,
@@ -112,12 +112,15 @@ pub struct RecordingWriter<W: Write + Seek> {
     last_flush_wall: Instant,
     last_flush_log: Option<u64>,
     dirty: bool,
+    chunk_bytes: u64,
     stats: WriterStats,
 }
 
 impl<W: Write + Seek> std::fmt::Debug for RecordingWriter<W> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("RecordingWriter").field("stats", &self.stats).finish_non_exhaustive()
+        f.debug_struct("RecordingWriter")
+            .field("stats", &self.stats)
+            .finish_non_exhaustive()
     }
 }
 
@@ -134,14 +137,19 @@ impl<W: Write + Seek> RecordingWriter<W> {
             .compression(settings.compression.to_mcap())
             .compression_level(level)
             .compression_threads(0)
-            .chunk_size(Some(settings.chunk_size))
+            // Chunks are closed here, between frames (see `write_frame`), so a chunk never holds
+            // half a frame and a recovered file has only whole frames.
+            .chunk_size(None)
             .calculate_chunk_crcs(settings.chunk_crcs)
             // Chunk CRCs already cover the content; a second CRC over the compressed bytes would
             // double the crc32 work on an A9 that has no CRC instructions.
             .calculate_data_section_crc(false)
             .library(concat!("uvdar-record ", env!("CARGO_PKG_VERSION")));
         let mut mcap = options.create(sink)?;
-        mcap.write_metadata(&Metadata { name: "uvdar".into(), metadata: meta.to_map() })?;
+        mcap.write_metadata(&Metadata {
+            name: "uvdar".into(),
+            metadata: meta.to_map(),
+        })?;
         Ok(Self {
             mcap,
             settings: settings.clone(),
@@ -151,6 +159,7 @@ impl<W: Write + Seek> RecordingWriter<W> {
             last_flush_wall: Instant::now(),
             last_flush_log: None,
             dirty: false,
+            chunk_bytes: 0,
             stats: WriterStats::default(),
         })
     }
@@ -167,7 +176,9 @@ impl<W: Write + Seek> RecordingWriter<W> {
         // Every schema name is defined in proto/ (checked by the tests of `proto`).
         let data = schema_data(topic.schema()).unwrap_or_default();
         let schema = self.mcap.add_schema(topic.schema(), "protobuf", &data)?;
-        let id = self.mcap.add_channel(schema, topic.name(), "protobuf", &BTreeMap::new())?;
+        let id = self
+            .mcap
+            .add_channel(schema, topic.name(), "protobuf", &BTreeMap::new())?;
         self.channels[topic.index()] = Some(id);
         Ok(id)
     }
@@ -176,9 +187,15 @@ impl<W: Write + Seek> RecordingWriter<W> {
         let channel_id = self.channel(topic)?;
         let seq = &mut self.sequence[topic.index()];
         *seq = seq.wrapping_add(1);
-        let header = MessageHeader { channel_id, sequence: *seq, log_time, publish_time: log_time };
+        let header = MessageHeader {
+            channel_id,
+            sequence: *seq,
+            log_time,
+            publish_time: log_time,
+        };
         self.mcap.write_to_known_channel(&header, data)?;
         self.dirty = true;
+        self.chunk_bytes += data.len() as u64;
         self.stats.messages += 1;
         self.stats.first_log_ns.get_or_insert(log_time);
         self.stats.last_log_ns = Some(self.stats.last_log_ns.map_or(log_time, |l| l.max(log_time)));
@@ -203,21 +220,42 @@ impl<W: Write + Seek> RecordingWriter<W> {
                 let channel_id = self.channel(Topic::Image)?;
                 let seq = &mut self.sequence[Topic::Image.index()];
                 *seq = seq.wrapping_add(1);
-                let header =
-                    MessageHeader { channel_id, sequence: *seq, log_time: t, publish_time: t };
+                let header = MessageHeader {
+                    channel_id,
+                    sequence: *seq,
+                    log_time: t,
+                    publish_time: t,
+                };
+                self.chunk_bytes += bytes.len() as u64;
                 self.mcap.write_to_known_channel(&header, bytes)?;
                 self.dirty = true;
                 self.stats.messages += 1;
                 self.stats.images += 1;
             }
         }
-        self.put(Topic::Annotations, t, &encode::annotations(rec).encode_to_vec())?;
-        self.put(Topic::Detections, t, &encode::detections(rec).encode_to_vec())?;
+        self.put(
+            Topic::Annotations,
+            t,
+            &encode::annotations(rec).encode_to_vec(),
+        )?;
+        self.put(
+            Topic::Detections,
+            t,
+            &encode::detections(rec).encode_to_vec(),
+        )?;
         if let Some(list) = &rec.blinkers {
-            self.put(Topic::Blinkers, t, &encode::blinkers(rec.frame, t, list).encode_to_vec())?;
+            self.put(
+                Topic::Blinkers,
+                t,
+                &encode::blinkers(rec.frame, t, list).encode_to_vec(),
+            )?;
         }
         if let Some(list) = &rec.truth {
-            self.put(Topic::Truth, t, &encode::truth(rec.frame, t, list).encode_to_vec())?;
+            self.put(
+                Topic::Truth,
+                t,
+                &encode::truth(rec.frame, t, list).encode_to_vec(),
+            )?;
         }
         if let Some(s) = &rec.status {
             let msg = encode::status(t, s, recorder_dropped, note);
@@ -229,12 +267,19 @@ impl<W: Write + Seek> RecordingWriter<W> {
 
     /// Writes one `/log` line.
     pub fn write_log(&mut self, rec: &LogRecord) -> McapResult<()> {
-        self.put(Topic::Log, rec.log_time_ns, &encode::log(rec).encode_to_vec())
+        self.put(
+            Topic::Log,
+            rec.log_time_ns,
+            &encode::log(rec).encode_to_vec(),
+        )
     }
 
     /// Writes a metadata record (closes the current chunk).
     pub fn write_metadata(&mut self, name: &str, map: BTreeMap<String, String>) -> McapResult<()> {
-        self.mcap.write_metadata(&Metadata { name: name.into(), metadata: map })
+        self.mcap.write_metadata(&Metadata {
+            name: name.into(),
+            metadata: map,
+        })
     }
 
     fn flush_if_due(&mut self, log_time: u64) -> McapResult<()> {
@@ -246,7 +291,8 @@ impl<W: Write + Seek> RecordingWriter<W> {
                 false
             }
         };
-        if log_due || self.last_flush_wall.elapsed() >= interval {
+        let full = self.chunk_bytes >= self.settings.chunk_size;
+        if full || log_due || self.last_flush_wall.elapsed() >= interval {
             self.flush()?;
             self.last_flush_log = Some(log_time);
         }
@@ -268,6 +314,7 @@ impl<W: Write + Seek> RecordingWriter<W> {
     pub fn flush(&mut self) -> McapResult<()> {
         self.mcap.flush()?;
         self.dirty = false;
+        self.chunk_bytes = 0;
         self.last_flush_wall = Instant::now();
         self.stats.flushes += 1;
         Ok(())

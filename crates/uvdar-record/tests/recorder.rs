@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! The recorder thread end to end: what goes in comes out of the file, per channel.
+#![allow(clippy::tests_outside_test_module)] // an integration-test crate is all test code
 
 mod common;
 
@@ -31,12 +32,20 @@ fn handle_records_every_channel_and_finishes_the_file() {
     }
     let summary = h.stop().expect("stop");
     assert_eq!(summary.reason, StopReason::Requested);
-    assert_eq!((summary.frames, summary.images, summary.dropped), (120, 40, 0));
+    assert_eq!(
+        (summary.frames, summary.images, summary.dropped),
+        (120, 40, 0)
+    );
     assert_eq!(summary.files.len(), 1);
     let bytes = std::fs::read(&summary.files[0]).expect("read");
     let c = counts(&bytes);
     assert_eq!(c["/camera/image"], 40);
-    for t in ["/uvdar/annotations", "/uvdar/detections", "/uvdar/blinkers", "/twin/truth"] {
+    for t in [
+        "/uvdar/annotations",
+        "/uvdar/detections",
+        "/uvdar/blinkers",
+        "/twin/truth",
+    ] {
         assert_eq!(c[t], 120, "{t}");
     }
     assert_eq!(c["/uvdar/status"], 2);

@@ -36,13 +36,20 @@ pub fn image(n: u64) -> Image {
 }
 
 fn spots(n: u64) -> Vec<(u32, u32)> {
-    (0..3).map(|k| (100 + 200 * k + (n % 50) as u32, 100 + 80 * k)).collect()
+    (0..3)
+        .map(|k| (100 + 200 * k + (n % 50) as u32, 100 + 80 * k))
+        .collect()
 }
 
 /// Frame `n` with all optional parts present (image every frame, status every 60th).
 pub fn frame(n: u64) -> FrameRecord {
-    let markers: Vec<Pixel> =
-        spots(n).iter().map(|&(x, y)| Pixel { x: x as i32 + 1, y: y as i32 + 1 }).collect();
+    let markers: Vec<Pixel> = spots(n)
+        .iter()
+        .map(|&(x, y)| Pixel {
+            x: x as i32 + 1,
+            y: y as i32 + 1,
+        })
+        .collect();
     let words = markers
         .iter()
         .map(|p| DetectionWord::new(p.x as u16, p.y as u16, true, false))
@@ -58,7 +65,11 @@ pub fn frame(n: u64) -> FrameRecord {
             signal: (0..14).map(|b| (b + k + n as usize) % 3 == 0).collect(),
             yaw: if k == 1 { None } else { Some(0.01 * k as f64) },
             pitch: Some(-0.02),
-            source: if n % 2 == 0 { BlinkerSource::Visible } else { BlinkerSource::Hough },
+            source: if n % 2 == 0 {
+                BlinkerSource::Visible
+            } else {
+                BlinkerSource::Hough
+            },
         })
         .collect();
     let truth = markers
@@ -84,7 +95,11 @@ pub fn frame(n: u64) -> FrameRecord {
             state: "running".into(),
             fps: 60.0,
             frames: n,
-            thresholds: Thresholds { marker: 120, diff: 60, sun: 240 },
+            thresholds: Thresholds {
+                marker: 120,
+                diff: 60,
+                sun: 240,
+            },
             ids: vec![0, 1],
             ..Default::default()
         }),
@@ -95,7 +110,11 @@ pub fn metadata() -> RecordingMetadata {
     RecordingMetadata {
         daemon_version: "0.1.0-test".into(),
         config: "[recording]\nimage_every = 1\n".into(),
-        thresholds: Thresholds { marker: 120, diff: 60, sun: 240 },
+        thresholds: Thresholds {
+            marker: 120,
+            diff: 60,
+            sun: 240,
+        },
         fpga_design_id: "0x55564452 v1".into(),
         scene_seed: Some(7),
         extra: Default::default(),
@@ -105,7 +124,9 @@ pub fn metadata() -> RecordingMetadata {
 /// When `UVDAR_KEEP_RECORDINGS` names a directory, copies `file` there as `<name>.mcap` with a
 /// `<name>.json` of what the Python checks should find (scripts/test.d/60-recordings-python.sh).
 pub fn keep(file: &Path, name: &str, expect: serde_json::Value) {
-    let Some(dir) = std::env::var_os("UVDAR_KEEP_RECORDINGS") else { return };
+    let Some(dir) = std::env::var_os("UVDAR_KEEP_RECORDINGS") else {
+        return;
+    };
     let dir = Path::new(&dir);
     std::fs::create_dir_all(dir).expect("keep dir");
     std::fs::copy(file, dir.join(format!("{name}.mcap"))).expect("copy recording");

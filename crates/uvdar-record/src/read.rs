@@ -1,0 +1,306 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Reading recordings back: every record in file order, messages decoded per channel, and frames
+//! (the messages sharing one log time) for the review tools.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use mcap::read::{ChunkFlattener, Options};
+use mcap::records::Record;
+use prost::Message as _;
+
+use crate::proto::{foxglove, uvdar};
+use crate::writer::Topic;
+
+/// Why a file could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum ReadError {
+    /// The file could not be read at all.
+    #[error("cannot read {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The file does not start with the MCAP magic.
+    #[error("{path} is not an mcap file")]
+    NotMcap {
+        /// The file.
+        path: PathBuf,
+    },
+    /// The file is truncated or corrupt past some point.
+    #[error(
+        "{path} is damaged ({detail}); `uvdar-hps review recover` salvages its complete chunks"
+    )]
+    Damaged {
+        /// The file.
+        path: PathBuf,
+        /// What the MCAP reader said.
+        detail: String,
+    },
+    /// A message does not decode as its channel's protobuf type.
+    #[error("{path}: message {sequence} on {topic} does not decode: {detail}")]
+    Decode {
+        /// The file.
+        path: PathBuf,
+        /// Channel topic.
+        topic: &'static str,
+        /// The message's sequence number.
+        sequence: u32,
+        /// What prost said.
+        detail: String,
+    },
+    /// An MCAP file, but not a UVDAR recording (none of our channels).
+    #[error("{path} is an mcap file but not a uvdar recording (no uvdar channels)")]
+    Foreign {
+        /// The file.
+        path: PathBuf,
+    },
+}
+
+/// One decoded message.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Payload {
+    /// `/camera/image`.
+    Image(foxglove::RawImage),
+    /// `/uvdar/annotations`.
+    Annotations(foxglove::ImageAnnotations),
+    /// `/uvdar/detections`.
+    Detections(uvdar::Detections),
+    /// `/uvdar/blinkers`.
+    Blinkers(uvdar::Blinkers),
+    /// `/uvdar/status`.
+    Status(uvdar::Status),
+    /// `/twin/truth`.
+    Truth(uvdar::TwinTruth),
+    /// `/log`.
+    Log(foxglove::Log),
+}
+
+/// What a scan of the file sees, in file order.
+#[derive(Debug)]
+pub enum Event<'a> {
+    /// A metadata record (`uvdar` at the start, `uvdar.recorder` at the end).
+    Metadata {
+        /// Record name.
+        name: &'a str,
+        /// Its keys and values.
+        map: &'a BTreeMap<String, String>,
+    },
+    /// A message on one of our channels.
+    Message {
+        /// Its channel.
+        topic: Topic,
+        /// Log time (ns).
+        log_time: u64,
+        /// Channel sequence number.
+        sequence: u32,
+        /// The protobuf bytes.
+        data: &'a [u8],
+    },
+    /// A message on a channel that is not ours (counted, not decoded).
+    Other {
+        /// The channel topic.
+        topic: &'a str,
+    },
+}
+
+/// A recording held in memory.
+#[derive(Debug)]
+pub struct Recording {
+    path: PathBuf,
+    bytes: Vec<u8>,
+}
+
+impl Recording {
+    /// Reads a file and checks that it is an MCAP file.
+    pub fn open(path: &Path) -> Result<Self, ReadError> {
+        let bytes = std::fs::read(path).map_err(|source| ReadError::Io {
+            path: path.into(),
+            source,
+        })?;
+        Self::from_bytes(path, bytes)
+    }
+
+    /// A recording from bytes already read; `path` is for messages.
+    pub fn from_bytes(path: &Path, bytes: Vec<u8>) -> Result<Self, ReadError> {
+        if !bytes.starts_with(mcap::MAGIC) {
+            return Err(ReadError::NotMcap { path: path.into() });
+        }
+        Ok(Self {
+            path: path.into(),
+            bytes,
+        })
+    }
+
+    /// The file's path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The raw bytes.
+    pub fn bytes(&self) -> &[u8] {
+        &self.bytes
+    }
+
+    fn damaged(&self, e: &mcap::McapError) -> ReadError {
+        ReadError::Damaged {
+            path: self.path.clone(),
+            detail: e.to_string(),
+        }
+    }
+
+    /// Calls `f` for every metadata record and message, in file order, checking chunk CRCs.
+    ///
+    /// Fails with [`ReadError::Foreign`] when no message or channel is on a UVDAR topic.
+    pub fn scan(
+        &self,
+        mut f: impl FnMut(Event<'_>) -> Result<(), ReadError>,
+    ) -> Result<(), ReadError> {
+        let records =
+            ChunkFlattener::new_with_options(&self.bytes, Options::ValidateChunkCrcs.into())
+                .map_err(|e| self.damaged(&e))?;
+        let mut topics: BTreeMap<u16, String> = BTreeMap::new();
+        let mut ours = false;
+        for record in records {
+            match record.map_err(|e| self.damaged(&e))? {
+                Record::Channel(c) => {
+                    ours |= Topic::from_name(&c.topic).is_some();
+                    topics.insert(c.id, c.topic);
+                }
+                Record::Metadata(m) => f(Event::Metadata {
+                    name: &m.name,
+                    map: &m.metadata,
+                })?,
+                Record::Message { header, data } => {
+                    let Some(name) = topics.get(&header.channel_id) else {
+                        let detail = format!("message on unknown channel {}", header.channel_id);
+                        return Err(ReadError::Damaged {
+                            path: self.path.clone(),
+                            detail,
+                        });
+                    };
+                    match Topic::from_name(name) {
+                        Some(topic) => f(Event::Message {
+                            topic,
+                            log_time: header.log_time,
+                            sequence: header.sequence,
+                            data: &data,
+                        })?,
+                        None => f(Event::Other { topic: name })?,
+                    }
+                }
+                _ => {}
+            }
+        }
+        if !ours {
+            return Err(ReadError::Foreign {
+                path: self.path.clone(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Decodes one message of `topic`.
+    pub fn decode(&self, topic: Topic, sequence: u32, data: &[u8]) -> Result<Payload, ReadError> {
+        decode(topic, data).map_err(|e| ReadError::Decode {
+            path: self.path.clone(),
+            topic: topic.name(),
+            sequence,
+            detail: e.to_string(),
+        })
+    }
+
+    /// Calls `f` with every frame (the messages sharing one log time), in file order.
+    pub fn frames(
+        &self,
+        mut f: impl FnMut(Frame) -> Result<(), ReadError>,
+    ) -> Result<(), ReadError> {
+        let mut current: Option<Frame> = None;
+        self.scan(|ev| {
+            let Event::Message {
+                topic,
+                log_time,
+                sequence,
+                data,
+            } = ev
+            else {
+                return Ok(());
+            };
+            if topic == Topic::Log || topic == Topic::Status {
+                return Ok(());
+            }
+            if current.as_ref().is_some_and(|c| c.log_time_ns != log_time) {
+                if let Some(done) = current.take() {
+                    f(done)?;
+                }
+            }
+            let frame = current.get_or_insert_with(|| Frame::new(log_time));
+            frame.add(self.decode(topic, sequence, data)?);
+            Ok(())
+        })?;
+        match current {
+            Some(last) => f(last),
+            None => Ok(()),
+        }
+    }
+}
+
+fn decode(topic: Topic, data: &[u8]) -> Result<Payload, prost::DecodeError> {
+    Ok(match topic {
+        Topic::Image => Payload::Image(foxglove::RawImage::decode(data)?),
+        Topic::Annotations => Payload::Annotations(foxglove::ImageAnnotations::decode(data)?),
+        Topic::Detections => Payload::Detections(uvdar::Detections::decode(data)?),
+        Topic::Blinkers => Payload::Blinkers(uvdar::Blinkers::decode(data)?),
+        Topic::Status => Payload::Status(uvdar::Status::decode(data)?),
+        Topic::Truth => Payload::Truth(uvdar::TwinTruth::decode(data)?),
+        Topic::Log => Payload::Log(foxglove::Log::decode(data)?),
+    })
+}
+
+/// The messages of one frame.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Frame {
+    /// Their shared log time.
+    pub log_time_ns: u64,
+    /// The image, if this frame's was kept.
+    pub image: Option<foxglove::RawImage>,
+    /// Detections.
+    pub detections: Option<uvdar::Detections>,
+    /// Tracker results.
+    pub blinkers: Option<uvdar::Blinkers>,
+    /// Twin ground truth.
+    pub truth: Option<uvdar::TwinTruth>,
+    /// The overlay.
+    pub annotations: Option<foxglove::ImageAnnotations>,
+}
+
+impl Frame {
+    fn new(log_time_ns: u64) -> Self {
+        Self {
+            log_time_ns,
+            ..Default::default()
+        }
+    }
+
+    fn add(&mut self, p: Payload) {
+        match p {
+            Payload::Image(m) => self.image = Some(m),
+            Payload::Annotations(m) => self.annotations = Some(m),
+            Payload::Detections(m) => self.detections = Some(m),
+            Payload::Blinkers(m) => self.blinkers = Some(m),
+            Payload::Truth(m) => self.truth = Some(m),
+            Payload::Status(_) | Payload::Log(_) => {}
+        }
+    }
+
+    /// The frame number, from whichever message carries it.
+    pub fn number(&self) -> Option<u64> {
+        self.detections
+            .as_ref()
+            .map(|d| d.frame)
+            .or(self.blinkers.as_ref().map(|b| b.frame))
+            .or(self.truth.as_ref().map(|t| t.frame))
+    }
+}
