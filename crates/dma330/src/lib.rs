@@ -17,12 +17,14 @@
 
 pub mod asm;
 pub mod ccr;
+pub mod disasm;
 pub mod error;
 pub mod gen;
 pub mod interp;
 pub mod isa;
 pub mod regs;
 pub mod sim;
+pub mod text;
 
 pub use asm::{AsmError, ProgramBuilder};
 pub use error::{DecodeError, IsaError};
