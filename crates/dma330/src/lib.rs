@@ -13,11 +13,14 @@
 //!   and the FPGA twin.
 //!
 //! Cyclone V specifics (secure frame 0xFFE0_1000, resets, the kernel's pl330 driver) are in
-//! `docs/dma330.md`.
+//! [`cyclone5`] and `docs/dma330.md`.
 
 pub mod asm;
+mod barrier;
 pub mod ccr;
+pub mod cyclone5;
 pub mod disasm;
+pub mod driver;
 pub mod error;
 pub mod gen;
 pub mod interp;
