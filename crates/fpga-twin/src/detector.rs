@@ -28,8 +28,10 @@
 //! because its result is a pure function of the column pixels and only such centres consume it;
 //! the outputs are those of the eager hardware pipeline.
 
+use fpga_regs::detection::Detection;
+pub use fpga_regs::Thresholds;
+
 use crate::frame::{Frame, HEIGHT, WIDTH};
-use crate::words;
 
 /// Ring of radius 3 in the reference order (fast-reference §2).
 const RING3: [(i32, i32); 16] = [
@@ -104,41 +106,6 @@ const INTERIOR: [(i32, i32); 23] = [
     (2, 3),
 ];
 
-/// The three threshold registers (LW+0x10: `marker | diff << 8 | sun << 16`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Thresholds {
-    /// Centre threshold: a centre must be strictly brighter.
-    pub marker: u8,
-    /// Ring difference threshold.
-    pub diff: u8,
-    /// Sun threshold: a sun pixel must be strictly brighter.
-    pub sun: u8,
-}
-
-impl Default for Thresholds {
-    /// The FPGA's reset values (120/60/240, as the FPGA ROS driver programs them).
-    fn default() -> Self {
-        Self {
-            marker: 120,
-            diff: 60,
-            sun: 240,
-        }
-    }
-}
-
-impl Thresholds {
-    /// Decode the packed register value (bits 24–31 are ignored, as by the FPGA).
-    pub fn from_register(value: u32) -> Self {
-        let [marker, diff, sun, _] = value.to_le_bytes();
-        Self { marker, diff, sun }
-    }
-
-    /// The packed register value.
-    pub fn to_register(self) -> u32 {
-        u32::from(self.marker) | u32::from(self.diff) << 8 | u32::from(self.sun) << 16
-    }
-}
-
 /// Counters of one frame, for status registers and tests.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct FrameStats {
@@ -148,6 +115,17 @@ pub struct FrameStats {
     pub suns: usize,
     /// Candidates (marker or sun decision true) dropped because already covered.
     pub duplicates: usize,
+}
+
+/// A frame coordinate as a detection-word field (frames are 752×480, far below 2^15).
+fn coord(v: usize) -> u16 {
+    u16::try_from(v).unwrap_or(u16::MAX)
+}
+
+/// Encode a detection of a frame pixel: cannot fail (coordinates fit 15 bits, one flag set).
+fn word(d: Detection) -> u32 {
+    d.encode()
+        .expect("frame coordinates fit the 15-bit detection word fields")
 }
 
 /// Which dy offsets a ring samples in column dx, as a bit set over dy + 4.
@@ -255,10 +233,10 @@ impl StreamingDetector {
             }
             if marker {
                 let (px, py) = self.peak_and_mark(cx, cy);
-                out.push(words::encode(px, py, true, false));
+                out.push(word(Detection::marker(coord(px), coord(py))));
                 stats.markers += 1;
             } else {
-                out.push(words::encode(cx, cy, false, true));
+                out.push(word(Detection::sun(coord(cx), coord(cy))));
                 stats.suns += 1;
             }
         }

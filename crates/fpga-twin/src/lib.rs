@@ -11,19 +11,46 @@
 //! - [`detector`]: the streaming FAST-like architecture (line buffers, column LUTs, decisions,
 //!   duplicate filtering) producing detection words;
 //!
+//! - [`devroot`], [`regfile`], [`physmem`], [`dmac`], [`irq`]: the device root, the register
+//!   block in passive memory, bulk memory, the DMA-330 model and the interrupt endpoint;
+//! - [`engine`] and [`twin`]: the frame pipeline and the running twin ([`Twin::start`] →
+//!   [`TwinHandle`]) with ground truth and [`faults`] hooks.
+//!
+//! ```no_run
+//! use fpga_twin::{Clock, FrameSource, Twin, TwinConfig};
+//! let mut cfg = TwinConfig::new("/tmp/devroot", FrameSource::Black);
+//! cfg.clock = Clock::Stepped;
+//! let twin = Twin::start(cfg)?;
+//! // the daemon maps /tmp/devroot/mem and connects to /tmp/devroot/uvdar-irq.sock ...
+//! twin.step(10)?;
+//! # Ok::<(), fpga_twin::TwinError>(())
+//! ```
+//!
 //! It is never a dependency of production code: `uvdar-hps` uses it only behind its `twin`
 //! feature.
 
 pub mod detector;
+pub mod devroot;
+pub mod dmac;
+pub mod engine;
+pub mod faults;
 pub mod frame;
+pub mod irq;
+pub mod physmem;
+pub mod regfile;
 pub mod render;
 pub mod rng;
 pub mod scene;
 pub mod sequences;
-pub mod words;
+pub mod source;
+pub mod twin;
 
+pub use faults::Faults;
 pub use frame::{Frame, FrameError};
+pub use irq::IrqLine;
 pub use scene::{
     EmitterTruth, FrameTruth, ReflectionTruth, Scene, SceneConfig, SceneError, SunSpec,
 };
 pub use sequences::{SequenceError, Sequences};
+pub use source::{FrameSource, SourceError, SourceFrame};
+pub use twin::{Clock, Twin, TwinConfig, TwinError, TwinHandle, TwinStats};

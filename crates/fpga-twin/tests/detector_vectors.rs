@@ -1,134 +1,146 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! The streaming detector's words, post-processed, against the shared FAST vectors.
+//! The streaming detector's words, post-processed by the daemon's code
+//! (`fpga_regs::postprocess` with `PostConfig::like_cpu_reference`), against every shared FAST
+//! vector (`../shared/vectors/fast/`).
 
 #[cfg(test)]
 mod tests {
     use std::path::{Path, PathBuf};
 
+    use fpga_regs::postprocess::{PostConfig, PostOutput, PostProcessor};
     use fpga_twin::detector::{StreamingDetector, Thresholds};
-    use fpga_twin::words;
     use fpga_twin::Frame;
+    use serde_json::Value;
 
     fn vectors() -> PathBuf {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/vectors/fast")
     }
 
-    fn thresholds(dir: &Path) -> Thresholds {
-        let text = std::fs::read_to_string(dir.join("config.json")).unwrap();
-        let num = |key: &str| -> Option<u32> {
-            let at = text.find(&format!("\"{key}\""))?;
-            let rest = &text[at + key.len() + 2..];
-            let rest = rest.trim_start().strip_prefix(':')?.trim_start();
-            rest.split(|c: char| !c.is_ascii_digit())
-                .next()?
-                .parse()
-                .ok()
-        };
-        let marker = num("threshold").unwrap_or(200);
-        let diff = num("threshold_diff").unwrap_or(marker / 2);
-        let sun = num("threshold_sun").unwrap_or(150);
+    fn thresholds(cfg: &Value) -> Thresholds {
+        // fast-reference §1 and vectors/README: defaults 200 / threshold div 2 / 150, stored as u8.
+        let get = |k: &str| cfg.get(k).and_then(Value::as_u64);
+        let marker = get("threshold").unwrap_or(200);
+        let diff = get("threshold_diff").unwrap_or(marker / 2);
+        let sun = get("threshold_sun").unwrap_or(150);
+        let u8_of = |v: u64| u8::try_from(v % 256).unwrap();
         Thresholds {
-            marker: (marker % 256) as u8,
-            diff: (diff % 256) as u8,
-            sun: (sun % 256) as u8,
+            marker: u8_of(marker),
+            diff: u8_of(diff),
+            sun: u8_of(sun),
         }
     }
 
-    type Points = Vec<(u32, u32)>;
-
-    fn postprocess(ws: &[u32]) -> (Points, Points) {
-        let mut markers = Vec::new();
-        let mut clusters: Vec<(u64, u64, u64)> = Vec::new();
-        let mut suns: Vec<(u32, u32)> = Vec::new();
-        for &w in ws {
-            let (x, y, m, s) = words::decode(w);
-            if m {
-                markers.push((x, y));
-            } else if s {
-                let hit = clusters.iter().position(|&(sx, sy, n)| {
-                    let (cx, cy) = ((sx / n) as i64, (sy / n) as i64);
-                    let d2 = (cx - i64::from(x)).pow(2) + (cy - i64::from(y)).pow(2);
-                    (d2 as f64).sqrt() < 20.0
-                });
-                match hit {
-                    Some(k) => {
-                        let c = &mut clusters[k];
-                        c.0 += u64::from(x);
-                        c.1 += u64::from(y);
-                        c.2 += 1;
-                        suns[k] = ((c.0 / c.2) as u32, (c.1 / c.2) as u32);
-                    }
-                    None => {
-                        clusters.push((u64::from(x), u64::from(y), 1));
-                        suns.push((x, y));
-                    }
-                }
-            }
-        }
-        markers.retain(|&(x, y)| {
-            suns.iter().all(|&(sx, sy)| {
-                let d2 =
-                    (i64::from(sx) - i64::from(x)).pow(2) + (i64::from(sy) - i64::from(y)).pow(2);
-                (d2 as f64).sqrt() >= 25.0
+    fn points(v: &Value) -> Vec<(u16, u16)> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|p| {
+                let c = |i: usize| u16::try_from(p[i].as_u64().unwrap()).unwrap();
+                (c(0), c(1))
             })
-        });
-        (markers, suns)
+            .collect()
     }
 
-    fn points(json: &str, key: &str) -> Vec<(u32, u32)> {
-        let at = json.find(&format!("\"{key}\"")).unwrap();
-        let open = at + json[at..].find('[').unwrap();
-        let mut depth = 0;
-        let mut end = open;
-        for (i, c) in json[open..].char_indices() {
-            match c {
-                '[' => depth += 1,
-                ']' => {
-                    depth -= 1;
-                    if depth == 0 {
-                        end = open + i;
-                        break;
-                    }
-                }
-                _ => {}
-            }
-        }
-        let nums: Vec<u32> = json[open..end]
-            .split(|c: char| !c.is_ascii_digit())
-            .filter(|s| !s.is_empty())
-            .map(|s| s.parse().unwrap())
+    fn pairs(out: &[fpga_regs::postprocess::Point]) -> Vec<(u16, u16)> {
+        out.iter().map(|p| (p.x, p.y)).collect()
+    }
+
+    struct Case {
+        name: String,
+        dir: PathBuf,
+        config: Value,
+        expected: Value,
+        out: PostOutput,
+        words: Vec<u32>,
+    }
+
+    fn run_all() -> Vec<Case> {
+        let mut det = StreamingDetector::new();
+        let mut post = PostProcessor::new(PostConfig::like_cpu_reference()).unwrap();
+        let mut dirs: Vec<PathBuf> = std::fs::read_dir(vectors())
+            .expect("shared FAST vectors at ../shared/vectors/fast")
+            .map(|e| e.unwrap().path())
             .collect();
-        nums.chunks(2).map(|c| (c[0], c[1])).collect()
+        dirs.sort();
+        dirs.into_iter()
+            .map(|dir| {
+                let read = |f: &str| -> Value {
+                    serde_json::from_str(&std::fs::read_to_string(dir.join(f)).unwrap()).unwrap()
+                };
+                let (config, expected) = (read("config.json"), read("expected.json"));
+                let frame = Frame::load_png(&dir.join("image.png")).unwrap();
+                let mut words = Vec::new();
+                det.process(&frame, thresholds(&config), &mut words);
+                words.push(0);
+                let out = post.process(&words);
+                let name = dir.file_name().unwrap().to_string_lossy().into_owned();
+                Case {
+                    name,
+                    dir,
+                    config,
+                    expected,
+                    out,
+                    words,
+                }
+            })
+            .collect()
     }
 
     #[test]
-    fn every_unmasked_vector_matches() {
-        let mut det = StreamingDetector::new();
+    fn every_vector_without_a_mask_matches_exactly() {
+        let cases = run_all();
+        assert_eq!(cases.len(), 13, "the shared set has 13 frames");
         let mut checked = 0;
-        for entry in std::fs::read_dir(vectors()).unwrap() {
-            let dir = entry.unwrap().path();
-            let name = dir.file_name().unwrap().to_string_lossy().into_owned();
-            let frame = Frame::load_png(&dir.join("image.png")).unwrap();
-            let th = thresholds(&dir);
-            let mut ws = Vec::new();
-            det.process(&frame, th, &mut ws);
-            let (markers, suns) = postprocess(&ws);
-            let expected = std::fs::read_to_string(dir.join("expected.json")).unwrap();
-            let (em, es) = (points(&expected, "points"), points(&expected, "sun_points"));
-            println!(
-                "{name}: {} markers / {} expected, {} suns / {}",
-                markers.len(),
-                em.len(),
-                suns.len(),
-                es.len()
+        for c in cases.iter().filter(|c| c.config.get("mask").is_none()) {
+            assert_eq!(
+                pairs(&c.out.sun_points),
+                points(&c.expected["sun_points"]),
+                "{}",
+                c.name
             );
-            if name.contains("mask") {
-                continue;
-            }
-            assert_eq!(suns, es, "{name} sun points");
-            assert_eq!(markers, em, "{name} markers");
+            assert_eq!(
+                pairs(&c.out.markers),
+                points(&c.expected["points"]),
+                "{}",
+                c.name
+            );
+            // detector.cpp publishes a frame only with at most 100 markers.
+            let published = c.out.markers.len() <= 100;
+            assert_eq!(
+                Some(published),
+                c.expected["published"].as_bool(),
+                "{}",
+                c.name
+            );
+            assert_eq!(c.out.stats.malformed, 0);
             checked += 1;
         }
         assert_eq!(checked, 12);
+    }
+
+    /// The FPGA design has no centre-mask memory, so f08_mask (the reference run with
+    /// `use_masks`) cannot be reproduced by the words alone: LEDs inside the masked areas are
+    /// reported. Pinned: the twin reports a superset, and dropping the markers whose peak lies
+    /// in a masked pixel gives the reference list for this frame (in general a masked centre's
+    /// marks could also hide a neighbour, which this filter cannot restore; docs/twin.md).
+    #[test]
+    fn mask_vector_difference_is_pinned() {
+        let cases = run_all();
+        let c = cases
+            .iter()
+            .find(|c| c.config.get("mask").is_some())
+            .unwrap();
+        let expected = points(&c.expected["points"]);
+        let got = pairs(&c.out.markers);
+        assert_eq!((got.len(), expected.len()), (20, 13), "{}", c.name);
+        let mask_file = c.config["mask"].as_str().unwrap();
+        let mask = image::open(c.dir.join(mask_file)).unwrap().into_luma8();
+        let kept: Vec<(u16, u16)> = got
+            .iter()
+            .copied()
+            .filter(|&(x, y)| mask.get_pixel(u32::from(x), u32::from(y))[0] != 0)
+            .collect();
+        assert_eq!(kept, expected);
+        assert!(c.words.len() > got.len());
     }
 }

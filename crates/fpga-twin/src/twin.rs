@@ -1,0 +1,473 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! The running twin: [`Twin::start`] creates the device root and runs the FPGA model on its
+//! own thread; the [`TwinHandle`] gives tests and the daemon's in-process mode the ground
+//! truth, the fault hooks and, in stepped mode, the frame clock.
+
+use std::collections::{BTreeMap, VecDeque};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Condvar, Mutex, MutexGuard};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use fpga_regs::{map, regmap, MmioRegion};
+
+use crate::devroot::{Devroot, DevrootError};
+use crate::dmac::DmaModel;
+use crate::engine::{EngineError, Pipeline, TickReport};
+use crate::faults::{Faults, IrqFate};
+use crate::irq::{IrqLine, IrqServer, IrqStats};
+use crate::physmem::PhysMem;
+use crate::regfile::RegFile;
+use crate::scene::FrameTruth;
+use crate::source::FrameSource;
+
+/// Errors of starting or driving the twin.
+#[derive(Debug, thiserror::Error)]
+pub enum TwinError {
+    /// The device root could not be created.
+    #[error("cannot create the twin device root")]
+    Devroot(#[from] DevrootError),
+    /// A window of `DEVROOT/mem` could not be mapped.
+    #[error("cannot map the twin memory")]
+    Map(#[from] fpga_regs::MapError),
+    /// The interrupt endpoint could not be bound.
+    #[error("cannot start the interrupt endpoint")]
+    Irq(#[from] uvdar_irq::IrqError),
+    /// The pipeline failed (the twin stopped).
+    #[error("twin pipeline failed")]
+    Engine(#[from] EngineError),
+    /// A register access failed while setting up.
+    #[error("twin register setup failed")]
+    Bus(#[from] fpga_regs::BusError),
+    /// `step` was called on a twin with a real-time clock.
+    #[error("step is only available with the stepped clock")]
+    NotStepped,
+    /// The twin thread is gone (it failed or was stopped).
+    #[error("the twin thread has stopped")]
+    Stopped,
+    /// The twin thread could not be spawned.
+    #[error("cannot spawn the twin thread")]
+    Spawn(#[source] std::io::Error),
+}
+
+/// How frames are clocked.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Clock {
+    /// Real time at this many frames per second (the camera's 60 FPS).
+    RealTime {
+        /// Frames per second.
+        fps: f64,
+    },
+    /// As fast as possible: a frame is taken only when [`TwinHandle::step`] asks for one.
+    Stepped,
+}
+
+/// Configuration of [`Twin::start`].
+#[derive(Debug)]
+pub struct TwinConfig {
+    /// Directory for `mem`, `udmabuf0/` and `uvdar-irq.sock`.
+    pub devroot: PathBuf,
+    /// Camera frame source.
+    pub source: FrameSource,
+    /// Frame clock.
+    pub clock: Clock,
+    /// u-dma-buf physical base.
+    pub udmabuf_phys: u64,
+    /// u-dma-buf size.
+    pub udmabuf_size: u64,
+    /// How often the register model polls the shared memory.
+    pub poll_interval: Duration,
+    /// Ground-truth frames kept for [`TwinHandle::truth`].
+    pub truth_history: usize,
+}
+
+impl TwinConfig {
+    /// Defaults: 60 FPS real time, u-dma-buf at 0x3000_0000 (32 MiB), 200 µs polling.
+    pub fn new(devroot: impl Into<PathBuf>, source: FrameSource) -> Self {
+        Self {
+            devroot: devroot.into(),
+            source,
+            clock: Clock::RealTime { fps: 60.0 },
+            udmabuf_phys: map::UDMABUF_DEFAULT.base,
+            udmabuf_size: map::UDMABUF_DEFAULT.size,
+            poll_interval: Duration::from_micros(200),
+            truth_history: 4096,
+        }
+    }
+}
+
+/// Counters of a running twin.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct TwinStats {
+    /// Frame-clock ticks so far.
+    pub ticks: u64,
+    /// Frames processed.
+    pub frames: u64,
+    /// Frames dropped (paused).
+    pub dropped: u64,
+    /// Ticks swallowed by a stall fault.
+    pub stalled: u64,
+    /// Detection slots truncated.
+    pub truncated: u64,
+    /// DMA-330 channel instructions executed.
+    pub dma_steps: u64,
+    /// Interrupt endpoint counters.
+    pub irq: IrqStats,
+}
+
+#[derive(Debug, Default)]
+struct Shared {
+    faults: Faults,
+    truth: BTreeMap<u32, FrameTruth>,
+    last: Option<TickReport>,
+    steps_wanted: u64,
+    steps_done: u64,
+    stats: TwinStats,
+    failed: Option<String>,
+}
+
+/// Starts twins.
+#[derive(Debug)]
+pub struct Twin;
+
+/// A running twin. Dropping it stops the twin thread and removes the socket.
+#[derive(Debug)]
+pub struct TwinHandle {
+    devroot: Devroot,
+    shared: Arc<(Mutex<Shared>, Condvar)>,
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<Result<(), TwinError>>>,
+    stepped: bool,
+}
+
+impl Twin {
+    /// Create the device root, put the FPGA and the DMAC in their reset state and start the
+    /// model thread. The socket exists when this returns, so a daemon may connect at once.
+    pub fn start(cfg: TwinConfig) -> Result<TwinHandle, TwinError> {
+        let (devroot, file) = Devroot::create(&cfg.devroot, cfg.udmabuf_phys, cfg.udmabuf_size)?;
+        let mem = PhysMem::new(Arc::new(file));
+        let mem_path = devroot.mem_path();
+        let open = |w: map::Window| {
+            MmioRegion::open_with(&mem_path, w.base, 4096, fpga_regs::Caching::Cached)
+        };
+        let regs = RegFile::reset(open(map::LW_BRIDGE)?)?;
+        let dma = DmaModel::new(mem.clone(), open(map::DMA330_SECURE)?)?;
+        let irq = IrqServer::start(&devroot.irq_socket_path())?;
+        let shared = Arc::new((Mutex::new(Shared::default()), Condvar::new()));
+        let stop = Arc::new(AtomicBool::new(false));
+        let stepped = cfg.clock == Clock::Stepped;
+        let core = Core {
+            pipeline: Pipeline::new(regs, mem),
+            dma,
+            irq,
+            source: cfg.source,
+            clock: cfg.clock,
+            poll: cfg.poll_interval,
+            history: cfg.truth_history.max(1),
+            shared: shared.clone(),
+            stop: stop.clone(),
+            delayed: VecDeque::new(),
+            source_index: 0,
+        };
+        let thread = std::thread::Builder::new()
+            .name("fpga-twin".into())
+            .spawn(move || core.run())
+            .map_err(TwinError::Spawn)?;
+        Ok(TwinHandle {
+            devroot,
+            shared,
+            stop,
+            thread: Some(thread),
+            stepped,
+        })
+    }
+}
+
+impl TwinHandle {
+    fn lock(&self) -> MutexGuard<'_, Shared> {
+        self.shared
+            .0
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    /// The device root directory.
+    pub fn devroot(&self) -> &Path {
+        self.devroot.root()
+    }
+
+    /// `DEVROOT/mem`.
+    pub fn mem_path(&self) -> PathBuf {
+        self.devroot.mem_path()
+    }
+
+    /// `DEVROOT/uvdar-irq.sock`.
+    pub fn irq_socket_path(&self) -> PathBuf {
+        self.devroot.irq_socket_path()
+    }
+
+    /// Run `frames` frame-clock ticks (stepped clock) and wait until they are done. Register
+    /// writes made before the call are seen by the first tick.
+    pub fn step(&self, frames: u64) -> Result<(), TwinError> {
+        if !self.stepped {
+            return Err(TwinError::NotStepped);
+        }
+        let (m, cv) = &*self.shared;
+        let mut s = self.lock();
+        s.steps_wanted += frames;
+        let target = s.steps_wanted;
+        cv.notify_all();
+        while s.steps_done < target {
+            if s.failed.is_some() || self.stop.load(Ordering::Relaxed) {
+                return Err(TwinError::Stopped);
+            }
+            let (g, _) = cv
+                .wait_timeout(s, Duration::from_millis(100))
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            s = g;
+            let _ = m;
+        }
+        Ok(())
+    }
+
+    /// Ground truth of FPGA frame `frame` (the FRAME_COUNT/DET_FRAME number), if it was a
+    /// synthetic frame and is still in the history.
+    pub fn truth(&self, frame: u32) -> Option<FrameTruth> {
+        self.lock().truth.get(&frame).cloned()
+    }
+
+    /// What the last tick that processed a frame did.
+    pub fn last_tick(&self) -> Option<TickReport> {
+        self.lock().last.clone()
+    }
+
+    /// Arm faults: `f` runs on the fault set under the twin's lock.
+    pub fn faults<R>(&self, f: impl FnOnce(&mut Faults) -> R) -> R {
+        f(&mut self.lock().faults)
+    }
+
+    /// Counters.
+    pub fn stats(&self) -> TwinStats {
+        self.lock().stats
+    }
+
+    /// Why the twin thread stopped, if it failed.
+    pub fn failure(&self) -> Option<String> {
+        self.lock().failed.clone()
+    }
+
+    /// Stop the twin and report how its thread ended.
+    pub fn stop(mut self) -> Result<(), TwinError> {
+        self.shutdown()
+    }
+
+    fn shutdown(&mut self) -> Result<(), TwinError> {
+        self.stop.store(true, Ordering::Relaxed);
+        self.shared.1.notify_all();
+        let res = match self.thread.take() {
+            Some(t) => t.join().unwrap_or(Err(TwinError::Stopped)),
+            None => Ok(()),
+        };
+        // The endpoint is closed; a stale socket file would refuse connections confusingly.
+        let _ = std::fs::remove_file(self.devroot.irq_socket_path());
+        res
+    }
+}
+
+impl Drop for TwinHandle {
+    fn drop(&mut self) {
+        // Errors were already recorded in `failure`; nothing more to report from drop.
+        let _ = self.shutdown();
+    }
+}
+
+struct Core {
+    pipeline: Pipeline,
+    dma: DmaModel,
+    irq: IrqServer,
+    source: FrameSource,
+    clock: Clock,
+    poll: Duration,
+    history: usize,
+    shared: Arc<(Mutex<Shared>, Condvar)>,
+    stop: Arc<AtomicBool>,
+    delayed: VecDeque<(Instant, IrqLine)>,
+    source_index: u64,
+}
+
+impl Core {
+    fn lock(&self) -> MutexGuard<'_, Shared> {
+        self.shared
+            .0
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    fn run(mut self) -> Result<(), TwinError> {
+        let res = self.run_loop();
+        if let Err(e) = &res {
+            let mut s = self.lock();
+            s.failed = Some(error_chain(e));
+            self.shared.1.notify_all();
+        }
+        res
+    }
+
+    fn run_loop(&mut self) -> Result<(), TwinError> {
+        let period = match self.clock {
+            Clock::RealTime { fps } if fps > 0.0 => Some(Duration::from_secs_f64(1.0 / fps)),
+            _ => None,
+        };
+        let mut next_tick = Instant::now() + period.unwrap_or_default();
+        while !self.stop.load(Ordering::Relaxed) {
+            self.service()?;
+            let due = match period {
+                Some(p) => {
+                    let now = Instant::now();
+                    if now >= next_tick {
+                        next_tick += p;
+                        if now > next_tick + p {
+                            // Far behind (a stopped debugger, an overloaded host): the camera
+                            // does not queue frames, so skip rather than burst.
+                            next_tick = now + p;
+                        }
+                        true
+                    } else {
+                        false
+                    }
+                }
+                None => {
+                    let s = self.lock();
+                    s.steps_done < s.steps_wanted
+                }
+            };
+            if due {
+                self.tick()?;
+                continue;
+            }
+            if period.is_none() {
+                let s = self.lock();
+                // Sleep until a step is asked for, waking at the poll interval for registers.
+                let _ = self.shared.1.wait_timeout(s, self.poll);
+            } else {
+                std::thread::sleep(self.poll);
+            }
+        }
+        Ok(())
+    }
+
+    /// Register reconciliation, DMA doorbell, delayed interrupts.
+    fn service(&mut self) -> Result<(), TwinError> {
+        self.pipeline.poll()?;
+        let raised = self.dma.poll()?;
+        for n in 0..8u8 {
+            if raised & (1 << n) != 0 {
+                self.raise(IrqLine::Dma(n))?;
+            }
+        }
+        let now = Instant::now();
+        while self.delayed.front().is_some_and(|&(t, _)| t <= now) {
+            if let Some((_, line)) = self.delayed.pop_front() {
+                self.irq.raise(line, false);
+            }
+        }
+        let dma_steps = self.dma.steps();
+        let irq = self.irq.stats();
+        let mut s = self.lock();
+        s.stats.dma_steps = dma_steps;
+        s.stats.irq = irq;
+        Ok(())
+    }
+
+    fn tick(&mut self) -> Result<(), TwinError> {
+        let stalled = self.lock().faults.take_stall();
+        if stalled {
+            let mut s = self.lock();
+            s.stats.ticks += 1;
+            s.stats.stalled += 1;
+            s.steps_done += 1;
+            self.shared.1.notify_all();
+            return Ok(());
+        }
+        let (corrupt, overflow) = {
+            let mut s = self.lock();
+            (s.faults.take_corrupt(), s.faults.take_overflow())
+        };
+        let k = self.source_index;
+        let source = &self.source;
+        let mut source_err = None;
+        let rep = self
+            .pipeline
+            .tick(corrupt, overflow, || match source.frame(k) {
+                Ok(sf) => Some((sf.frame, sf.truth)),
+                Err(e) => {
+                    source_err = Some(e);
+                    None
+                }
+            });
+        // The camera runs whether or not the pipeline takes its frames.
+        self.source_index += 1;
+        let rep = rep?;
+        for &line in &rep.irqs {
+            self.raise(line)?;
+        }
+        let mut s = self.lock();
+        s.stats.ticks += 1;
+        if let Some(e) = source_err {
+            s.failed.get_or_insert_with(|| error_chain(&e));
+        }
+        if let Some(n) = rep.frame {
+            s.stats.frames += 1;
+            s.stats.truncated += u64::from(rep.truncated);
+            if let Some(t) = &rep.truth {
+                s.truth.insert(n, t.clone());
+                while s.truth.len() > self.history {
+                    s.truth.pop_first();
+                }
+            }
+            s.last = Some(rep);
+        } else if rep.dropped {
+            s.stats.dropped += 1;
+        }
+        s.steps_done += 1;
+        self.shared.1.notify_all();
+        Ok(())
+    }
+
+    /// Raise one interrupt: FPGA sources follow IRQ_MASK (a disabled source latches in
+    /// IRQ_EDGE), then the armed faults decide its fate.
+    fn raise(&mut self, line: IrqLine) -> Result<(), TwinError> {
+        let bit = match line {
+            IrqLine::Frame => Some(regmap::irq::FRAME.mask()),
+            IrqLine::Detections => Some(regmap::irq::DETECTIONS.mask()),
+            IrqLine::Replay => Some(regmap::irq::REPLAY.mask()),
+            IrqLine::Dma(_) => None,
+        };
+        if let Some(bit) = bit {
+            if self.pipeline.regs_mut().irq_mask()? & bit == 0 {
+                self.pipeline.regs_mut().latch(bit)?;
+                return Ok(());
+            }
+        }
+        let fate = self.lock().faults.irq_fate(line);
+        match fate {
+            IrqFate::Deliver => self.irq.raise(line, false),
+            IrqFate::Lose => self.irq.raise(line, true),
+            IrqFate::Drop => {}
+            IrqFate::Delay(d) => self.delayed.push_back((Instant::now() + d, line)),
+        }
+        Ok(())
+    }
+}
+
+fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut msg = e.to_string();
+    let mut src = e.source();
+    while let Some(s) = src {
+        msg.push_str(": ");
+        msg.push_str(&s.to_string());
+        src = s.source();
+    }
+    msg
+}
