@@ -23,15 +23,30 @@ struct Cluster {
     sum_x: u64,
     sum_y: u64,
     count: u64,
+    /// The centroid, cached: sun discs send thousands of pixels past every cluster, and the
+    /// Cortex-A9 has no hardware divider.
+    centroid: Point,
 }
 
 impl Cluster {
-    // Truncating division, as the reference; the centroid of in-image points fits u16.
-    fn centroid(&self) -> Point {
-        Point {
+    fn new(p: Point) -> Self {
+        Self {
+            sum_x: p.x.into(),
+            sum_y: p.y.into(),
+            count: 1,
+            centroid: p,
+        }
+    }
+
+    fn add(&mut self, p: Point) {
+        self.sum_x += u64::from(p.x);
+        self.sum_y += u64::from(p.y);
+        self.count += 1;
+        // Truncating division, as the reference; the centroid of in-image points fits u16.
+        self.centroid = Point {
             x: (self.sum_x / self.count) as u16,
             y: (self.sum_y / self.count) as u16,
-        }
+        };
     }
 }
 
@@ -51,21 +66,9 @@ impl SunClusters {
     /// cluster.
     pub fn add(&mut self, p: Point) {
         let r2 = CLUSTER_RADIUS * CLUSTER_RADIUS;
-        match self
-            .clusters
-            .iter_mut()
-            .find(|c| dist2(p, c.centroid()) < r2)
-        {
-            Some(c) => {
-                c.sum_x += u64::from(p.x);
-                c.sum_y += u64::from(p.y);
-                c.count += 1;
-            }
-            None => self.clusters.push(Cluster {
-                sum_x: p.x.into(),
-                sum_y: p.y.into(),
-                count: 1,
-            }),
+        match self.clusters.iter_mut().find(|c| dist2(p, c.centroid) < r2) {
+            Some(c) => c.add(p),
+            None => self.clusters.push(Cluster::new(p)),
         }
     }
 
@@ -74,7 +77,7 @@ impl SunClusters {
     /// The reference updates its sun-point list entry whenever a cluster grows; the final list
     /// is therefore the clusters' final centroids.
     pub fn points_into(&self, out: &mut Vec<Point>) {
-        out.extend(self.clusters.iter().map(Cluster::centroid));
+        out.extend(self.clusters.iter().map(|c| c.centroid));
     }
 }
 
