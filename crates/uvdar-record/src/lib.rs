@@ -12,12 +12,16 @@
 pub mod config;
 pub mod encode;
 pub mod error;
+mod font;
 pub mod handle;
+pub mod info;
 pub mod proto;
 pub mod read;
 pub mod record;
 pub mod recorder;
 pub mod recover;
+pub mod render;
+pub mod rerun;
 pub mod storage;
 pub mod writer;
 

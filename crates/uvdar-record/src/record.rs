@@ -315,6 +315,44 @@ impl RecordingMetadata {
         }
         m
     }
+
+    /// The inverse of [`RecordingMetadata::to_map`] (unknown keys go to `extra`; a malformed
+    /// thresholds or seed value is kept in `extra` as text rather than lost).
+    pub fn from_map(map: &BTreeMap<String, String>) -> Self {
+        let mut extra = map.clone();
+        let mut take = |k: &str| extra.remove(k).unwrap_or_default();
+        let mut md = Self {
+            daemon_version: take("daemon_version"),
+            config: take("config"),
+            fpga_design_id: take("fpga_design_id"),
+            ..Default::default()
+        };
+        if let Some(t) = map.get("thresholds").and_then(|t| parse_thresholds(t)) {
+            md.thresholds = t;
+            extra.remove("thresholds");
+        }
+        if let Some(seed) = map.get("scene_seed").and_then(|s| s.parse().ok()) {
+            md.scene_seed = Some(seed);
+            extra.remove("scene_seed");
+        }
+        md.extra = extra;
+        md
+    }
+}
+
+fn parse_thresholds(s: &str) -> Option<Thresholds> {
+    let mut t = Thresholds::default();
+    for part in s.split_whitespace() {
+        let (k, v) = part.split_once('=')?;
+        let v: u8 = v.parse().ok()?;
+        match k {
+            "marker" => t.marker = v,
+            "diff" => t.diff = v,
+            "sun" => t.sun = v,
+            _ => return None,
+        }
+    }
+    Some(t)
 }
 
 #[cfg(test)]
@@ -337,6 +375,30 @@ mod tests {
         let img = Image::from_pixels(4, 2, &[1, 2, 3, 4, 5, 6, 7, 8]).expect("size matches");
         assert_eq!(img.pixels(), &[1, 2, 3, 4, 5, 6, 7, 8]);
         assert_eq!(img.buf.len(), IMAGE_HEADROOM + 8);
+    }
+
+    #[test]
+    fn metadata_survives_a_map_round_trip() {
+        let mut md = RecordingMetadata {
+            daemon_version: "0.1.0".into(),
+            config: "[a]\nb = 1\n".into(),
+            thresholds: Thresholds {
+                marker: 120,
+                diff: 60,
+                sun: 240,
+            },
+            fpga_design_id: "0x55564452".into(),
+            scene_seed: Some(9),
+            extra: BTreeMap::new(),
+        };
+        md.extra.insert("clock".into(), "realtime".into());
+        assert_eq!(RecordingMetadata::from_map(&md.to_map()), md);
+        let mut odd = md.to_map();
+        odd.insert("thresholds".into(), "marker=999".into());
+        assert_eq!(
+            RecordingMetadata::from_map(&odd).extra["thresholds"],
+            "marker=999"
+        );
     }
 
     #[test]

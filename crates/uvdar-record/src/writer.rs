@@ -265,6 +265,18 @@ impl<W: Write + Seek> RecordingWriter<W> {
         self.flush_if_due(t)
     }
 
+    /// Writes an already-encoded message (for tools that copy or regenerate channels, such as
+    /// `review rerun`); call [`RecordingWriter::end_frame`] after each frame's messages.
+    pub fn write_raw(&mut self, topic: Topic, log_time: u64, data: &[u8]) -> McapResult<()> {
+        self.put(topic, log_time, data)
+    }
+
+    /// Ends a frame written with [`RecordingWriter::write_raw`]: counts it and flushes if due.
+    pub fn end_frame(&mut self, log_time: u64) -> McapResult<()> {
+        self.stats.frames += 1;
+        self.flush_if_due(log_time)
+    }
+
     /// Writes one `/log` line.
     pub fn write_log(&mut self, rec: &LogRecord) -> McapResult<()> {
         self.put(
