@@ -14,13 +14,13 @@
 # vexpress .dtsi files and include/dt-bindings), qemu-system-arm (virt dumps its own tree) and
 # fdtoverlay/dtc from device-tree-compiler. The dtschema venv comes from 35-dtschema.sh.
 #
-# Warnings: dtc runs with all of its default checks on and any output is an error, except
-# simple_bus_reg, which six nodes of linux-source-6.1's socfpga.dtsi fail (/soc children
-# without reg, "l3regs@0xff800000"); the kernel's own build disables it too unless W=1.
-# scripts/test.d/50-dts.sh rebuilds with it on and checks every such warning comes from
-# socfpga.dtsi, not from our files. Upstream base trees (QEMU's virt dump, vexpress-v2p-ca9)
-# are never recompiled: our parts are compiled as overlays, warnings on, and merged with
-# fdtoverlay, which does no checking of its own to be silent about.
+# Warnings: dtc runs with all of its default checks on, and any warning fails the build unless
+# upstream-warnings.txt waives it. The waivers are exact (file, check, node, message) and cover
+# only six nodes of linux-source-6.1's socfpga.dtsi that fail simple_bus_reg (/soc children
+# without reg, "l3regs@0xff800000"); the kernel's own build hides that check unless W=1.
+# Turning the check off instead would also hide it for our nodes under /soc.
+# Upstream base trees (QEMU's virt dump, vexpress-v2p-ca9) are never recompiled with our
+# nodes: ours are compiled as overlays, warnings on, and merged with fdtoverlay.
 
 REPO ?= $(abspath $(CURDIR)/..)
 UVDAR_LAB ?= $(REPO)/.lab
@@ -35,9 +35,8 @@ QEMU ?= qemu-system-arm
 # The virt tree depends on -cpu and -smp; the guest tests must boot with the same ones.
 QEMU_VIRT_OPTS ?= -cpu cortex-a15 -smp 2 -m 512
 
-DTC_WARN ?= -Wno-simple_bus_reg
-DTC_FLAGS = -I dts -O dtb -b 0 $(DTC_WARN)
-CPP_FLAGS = -nostdinc -undef -D__DTS__ -x assembler-with-cpp -P \
+DTC_FLAGS = -I dts -O dtb -b 0
+CPP_FLAGS = -nostdinc -undef -D__DTS__ -x assembler-with-cpp \
 	-I $(CURDIR)/socfpga -I $(CURDIR)/qemu -I $(KSRC)/arch/arm/boot/dts -I $(KSRC)/include
 
 BOARD := socfpga_cyclone5_de10nano_uvdar
@@ -52,7 +51,8 @@ define compile
 	@mkdir -p $(dir $(2))
 	$(CPP) $(CPP_FLAGS) -o $(2).pp $(1)
 	$(DTC) $(DTC_FLAGS) $(3) -o $(2) $(2).pp 2>$(2).log || { cat $(2).log >&2; rm -f $(2); exit 1; }
-	@if [ -s $(2).log ]; then cat $(2).log >&2; rm -f $(2); echo "dtc reported warnings for $(1)" >&2; exit 1; fi
+	@if grep -v -E -f $(CURDIR)/upstream-warnings.txt $(2).log >&2; then \
+		rm -f $(2); echo "dtc reported warnings for $(1)" >&2; exit 1; fi
 endef
 
 $(KSRC)/arch/arm/boot/dts/socfpga.dtsi:

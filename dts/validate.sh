@@ -7,7 +7,7 @@
 # Only findings about our nodes count (uvdar-irq, udmabuf-*, our reserved-memory children):
 # the base trees (socfpga.dtsi, QEMU's virt, vexpress) have no kernel bindings installed here,
 # so dtschema reports their vendor properties as untyped, which says nothing about our work.
-# A blob whose uvdar-irq or u-dma-buf node matches no schema fails too, so a missing or
+# A blob in which one of our nodes matches no schema fails too, so a missing or
 # misnamed binding cannot make the check pass by checking nothing.
 #
 # usage: validate.sh [-v VENV] [-o WORKDIR] BLOB...
@@ -52,7 +52,7 @@ for blob in "$@"; do
 	# -m lists nodes whose compatible no schema matched; dt-validate itself exits 0 on findings.
 	"$venv/bin/dt-validate" -m -s "$schema" "$blob" >"$log" 2>&1 || true
 	bad=$(grep -E "$ours" "$log" | grep -v 'failed to match any schema' || true)
-	unmatched=$(grep -E "failed to match any schema.*('uvdar,uvdar-irq'|'ikwzm,u-dma-buf')" "$log" || true)
+	unmatched=$(grep 'failed to match any schema' "$log" | grep -E "$ours" || true)
 	if [[ -z $bad && -z $unmatched ]] && grep -qE "$ours" <(dtc -I dtb -O dts "$blob" 2>/dev/null); then
 		echo "ok:   dt-validate $(basename "$blob")"
 	else
