@@ -7,6 +7,7 @@
 #   (edge line of /dev/uvdar-edge), LINES, EDGE_LINES (expected LINE_INFO tables),
 #   QMP (1: the host pulses PL061 line 3 when asked).
 # Each check prints "ok: ..." or "FAIL: ..."; the status is 1 if any failed.
+# shellcheck disable=SC1091 # written into the initramfs by kmod/test/run
 . /etc/uvt.conf
 fails=0
 ok() { echo "ok: $*"; }
@@ -26,8 +27,15 @@ uvt_run() {
 	[ "$rc" -ne 0 ] && [ "$n" -eq 0 ] && bad "uvt $2 $1 exited $rc"
 	return 0
 }
-bound() { ls /sys/bus/platform/drivers/uvdar-irq/ 2>/dev/null | grep -c 'uvdar-'; }
-main_dev() { ls /sys/bus/platform/drivers/uvdar-irq/ | grep 'uvdar-irq$'; }
+# Bound devices are symlinks named after the node: 5c000000.uvdar-irq, uvdar-edge, ...
+bound() {
+	n=0
+	for d in /sys/bus/platform/drivers/uvdar-irq/*uvdar-*; do [ -e "$d" ] && n=$((n + 1)); done
+	echo $n
+}
+main_dev() {
+	for d in /sys/bus/platform/drivers/uvdar-irq/*.uvdar-irq; do basename "$d"; done
+}
 
 echo "== $MACHINE: $(uname -r), $(grep -c ^processor /proc/cpuinfo) CPUs, $(grep -m1 'CPU part' /proc/cpuinfo)"
 t "kernel release is the headers' ($KREL)" [ "$(uname -r)" = "$KREL" ]
@@ -55,6 +63,7 @@ uvt_run mmap /dev/uvdar-irq
 
 # --- the project's Rust IrqDevice (static armv7) against the real module
 for spec in "/dev/uvdar-irq frame $INTID_FRAME" "/dev/uvdar-edge edge $INTID_EDGE"; do
+	# shellcheck disable=SC2086 # split "DEV LINE INTID" on purpose
 	set -- $spec
 	rm -f /tmp/stop
 	uvt "$GICD" inject - "$3" 500 20 /tmp/stop > /tmp/inject.out &

@@ -3,7 +3,7 @@
 #
 # Kernel lab for kmod/: Debian's armmp kernel (image extracted, never installed), its headers
 # (installed through a dummy compiler package), the armhf modpost (Debian's amd64 one has the
-# wrong struct layout for ARM), busybox-static:armhf (extracted, not installed) and checkpatch.pl.
+# wrong struct layout for ARM) and busybox-static:armhf (extracted, not installed).
 # Idempotent: every step checks whether its result is already there. See
 # ../shared/docs/qemu-lab.md §1-§3 for the traps this works around.
 set -euo pipefail
@@ -25,10 +25,12 @@ echo "$kver" > "$K/release"
 # download PKG: fetch PKG's .deb into $K/debs unless a matching one is there.
 download() {
 	local pkg=$1 name=${1%%:*}
-	if ! ls "$K/debs/${name}_"*.deb >/dev/null 2>&1; then
+	local debs=("$K/debs/${name}_"*.deb)
+	if [ ! -e "${debs[0]}" ]; then
 		(cd "$K/debs" && "${APT[@]}" download "$pkg") >&2 || return 1
+		debs=("$K/debs/${name}_"*.deb)
 	fi
-	ls "$K/debs/${name}_"*.deb | head -n1
+	echo "${debs[0]}"
 }
 
 # 1. The kernel image and its DTBs, extracted (installing it would pull libc6:armhf and
@@ -83,17 +85,6 @@ if [ ! -x "$K/busybox/bin/busybox" ]; then
 	dpkg-deb -x "$deb" "$K/busybox"
 fi
 
-# 5. checkpatch.pl: prefer the full tree that 30-linux-source.sh extracts; otherwise pull just
-# the three files checkpatch needs out of linux-source-6.1.
-if [ ! -f "$LAB/linux-source-6.1/scripts/checkpatch.pl" ] &&
-	[ ! -f "$K/checkpatch/scripts/checkpatch.pl" ]; then
-	deb=$(ls "$LAB"/linux-source-6.1_*.deb 2>/dev/null | head -n1 || true)
-	[ -n "$deb" ] || deb=$(download linux-source-6.1)
-	tmp=$(mktemp -d)
-	dpkg-deb --fsys-tarfile "$deb" | tar -x -C "$tmp" --wildcards './usr/src/linux-source-*.tar.xz'
-	mkdir -p "$K/checkpatch"
-	tar -xJf "$tmp"/usr/src/linux-source-*.tar.xz -C "$K/checkpatch" --strip-components=1 \
-		--wildcards '*/scripts/checkpatch.pl' '*/scripts/spelling.txt' '*/scripts/const_structs.checkpatch'
-	rm -rf "$tmp"
-fi
+# checkpatch.pl (for scripts/test.d/40-kmod.sh) comes with the linux-source-6.1 extract that
+# 30-linux-source.sh makes in $LAB/linux-source-6.1; it is not fetched twice here.
 echo "20-kernel: kernel $kver ready in $K"
