@@ -40,23 +40,38 @@ pub struct CliError {
 impl CliError {
     /// A failure with [`Exit::Failure`].
     pub fn failure(message: impl Into<String>) -> Self {
-        Self { message: message.into(), exit: Exit::Failure }
+        Self {
+            message: message.into(),
+            exit: Exit::Failure,
+        }
     }
     /// Bad input data, [`Exit::BadData`].
     pub fn bad_data(message: impl Into<String>) -> Self {
-        Self { message: message.into(), exit: Exit::BadData }
+        Self {
+            message: message.into(),
+            exit: Exit::BadData,
+        }
     }
     /// A usage error, [`Exit::Usage`].
     pub fn usage(message: impl Into<String>) -> Self {
-        Self { message: message.into(), exit: Exit::Usage }
+        Self {
+            message: message.into(),
+            exit: Exit::Usage,
+        }
     }
     /// The daemon is unreachable, [`Exit::Unavailable`].
     pub fn unavailable(message: impl Into<String>) -> Self {
-        Self { message: message.into(), exit: Exit::Unavailable }
+        Self {
+            message: message.into(),
+            exit: Exit::Unavailable,
+        }
     }
     /// A check failed, [`Exit::CheckFailed`].
     pub fn check_failed(message: impl Into<String>) -> Self {
-        Self { message: message.into(), exit: Exit::CheckFailed }
+        Self {
+            message: message.into(),
+            exit: Exit::CheckFailed,
+        }
     }
 }
 

@@ -7,4 +7,11 @@
 
 pub mod cli;
 pub mod commands;
+pub mod config;
+pub mod control;
+pub mod daemon;
 pub mod error;
+pub mod hw;
+pub mod stats;
+pub mod status;
+pub mod thresholds;

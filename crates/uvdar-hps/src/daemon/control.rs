@@ -1,0 +1,289 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Control requests: dispatch, validation and the status report.
+//!
+//! Every handler validates all of its arguments before it changes anything, so a refused
+//! request leaves the daemon exactly as it was.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde::Deserialize;
+use serde_json::{json, Value};
+
+use super::backend::Backend;
+use super::grab::{Grab, GrabOutput};
+use super::play::Player;
+use super::recording::SessionInfo;
+use super::Daemon;
+use crate::control::protocol::{args, ControlError, ErrorCode, PROTOCOL_VERSION};
+use crate::control::server::Incoming;
+use crate::status::Status;
+
+/// Arguments of `threshold.set` (wide integers so that out-of-range values get our message).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ThresholdSet {
+    marker: Option<i64>,
+    diff: Option<i64>,
+    sun: Option<i64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RecordStart {
+    dir: Option<PathBuf>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GrabArgs {
+    frames: Option<u64>,
+    seconds: Option<f64>,
+    out: Option<PathBuf>,
+    png: Option<PathBuf>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PlayArgs {
+    path: PathBuf,
+    #[serde(default, rename = "loop")]
+    looped: bool,
+    fps: Option<f64>,
+}
+
+/// Most frames one `grab` may take (about 17 s at 60 FPS; keeps a mistyped number harmless).
+const GRAB_MAX_FRAMES: u64 = 1000;
+
+impl<B: Backend> Daemon<B> {
+    pub(super) fn handle_request(&mut self, r: Incoming, now: Instant) {
+        tracing::debug!(cmd = %r.cmd, "control request");
+        let outcome = match r.cmd.as_str() {
+            "hello" => Ok(json!({
+                "protocol": PROTOCOL_VERSION,
+                "version": env!("CARGO_PKG_VERSION"),
+                "pid": std::process::id(),
+            })),
+            "status" => serde_json::to_value(self.status(now))
+                .map_err(|e| ControlError::failed(e.to_string())),
+            "threshold.get" => Ok(thresholds_json(self.thresholds)),
+            "threshold.set" => self.cmd_threshold_set(r.args),
+            "record.start" => self.cmd_record_start(r.args),
+            "record.stop" => self.cmd_record_stop(),
+            "grab" => match self.cmd_grab(r.args, now) {
+                Ok(()) => {
+                    let g = self.grab.as_mut().map(|g| g.set_requester(r.client, r.id));
+                    if g.is_some() {
+                        self.server.defer(r.client);
+                    }
+                    return;
+                }
+                Err(e) => Err(e),
+            },
+            "play" => self.cmd_play(r.args),
+            "play.stop" => {
+                let was = self.play.is_some();
+                self.stop_play();
+                Ok(json!({ "stopped": was }))
+            }
+            "reload" => {
+                self.reload();
+                Ok(thresholds_json(self.thresholds))
+            }
+            c if c.starts_with("camera.") => Err(ControlError::unavailable(
+                "camera control (mt9v034 over i2c) is not implemented in this build",
+            )),
+            other => Err(ControlError::new(
+                ErrorCode::UnknownCommand,
+                format!("unknown command {other:?}"),
+            )),
+        };
+        self.server
+            .reply(self.poll.registry(), r.client, r.id, outcome);
+    }
+
+    fn cmd_threshold_set(&mut self, a: Value) -> Result<Value, ControlError> {
+        let a: ThresholdSet = args("threshold.set", a)?;
+        if a.marker.is_none() && a.diff.is_none() && a.sun.is_none() {
+            return Err(ControlError::invalid(
+                "threshold.set needs marker, diff or sun",
+            ));
+        }
+        let t = self
+            .thresholds
+            .with(a.marker, a.diff, a.sun)
+            .map_err(|e| ControlError::invalid(e.to_string()))?;
+        self.apply_thresholds(t)
+            .map_err(|e| ControlError::failed(e.to_string()))?;
+        Ok(thresholds_json(t))
+    }
+
+    fn cmd_record_start(&mut self, a: Value) -> Result<Value, ControlError> {
+        let a: RecordStart = args("record.start", a)?;
+        let dir = a
+            .dir
+            .unwrap_or_else(|| self.opts.config.recording.directory.clone());
+        let file = self
+            .start_recording(&dir)
+            .map_err(ControlError::unavailable)?;
+        Ok(json!({ "file": file.display().to_string() }))
+    }
+
+    fn cmd_record_stop(&mut self) -> Result<Value, ControlError> {
+        if !self.recording.is_active() {
+            return Err(ControlError::unavailable("not recording"));
+        }
+        let files = self.recording.stop().map_err(ControlError::failed)?;
+        let files: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
+        Ok(json!({ "files": files }))
+    }
+
+    pub(super) fn start_recording(&mut self, dir: &Path) -> Result<PathBuf, String> {
+        let info = SessionInfo {
+            config_toml: toml::to_string(&self.opts.config).unwrap_or_default(),
+            thresholds: self.thresholds,
+            design_id: format!("{:#010x}", self.backend.design_id()),
+            scene_seed: self.opts.scene_seed,
+        };
+        let rec = self.opts.config.recording.clone();
+        self.recording
+            .start(dir, &rec, self.opts.config.pipeline.recorder_queue, &info)
+    }
+
+    fn cmd_grab(&mut self, a: Value, now: Instant) -> Result<(), ControlError> {
+        let a: GrabArgs = args("grab", a)?;
+        if self.grab.is_some() {
+            return Err(ControlError::unavailable("a grab is already running"));
+        }
+        let output = match (a.out, a.png) {
+            (Some(_), Some(_)) => return Err(ControlError::invalid("give either out or png")),
+            (Some(f), None) => GrabOutput::Mcap(f),
+            (None, Some(d)) => GrabOutput::Png(d),
+            (None, None) => return Err(ControlError::invalid("grab needs out or png")),
+        };
+        let (frames, seconds) = match (a.frames, a.seconds) {
+            (Some(n), None) if (1..=GRAB_MAX_FRAMES).contains(&n) => (n, None),
+            (Some(n), None) => {
+                return Err(ControlError::invalid(format!(
+                    "frames {n} is outside 1..={GRAB_MAX_FRAMES}"
+                )))
+            }
+            (None, Some(s)) if s > 0.0 && s <= GRAB_MAX_FRAMES as f64 / 60.0 => {
+                (GRAB_MAX_FRAMES, Some(s))
+            }
+            (None, Some(s)) => {
+                return Err(ControlError::invalid(format!(
+                    "seconds {s} is outside (0, 16.6]"
+                )))
+            }
+            _ => {
+                return Err(ControlError::invalid(
+                    "give exactly one of frames or seconds",
+                ))
+            }
+        };
+        let g = Grab::start(
+            output,
+            frames,
+            seconds,
+            now,
+            self.completions.0.clone(),
+            self.waker.clone(),
+        )
+        .map_err(ControlError::invalid)?;
+        self.grab = Some(g);
+        Ok(())
+    }
+
+    pub(super) fn finish_grab(&mut self) {
+        if let Some(g) = self.grab.take() {
+            g.finish();
+        }
+    }
+
+    fn cmd_play(&mut self, a: Value) -> Result<Value, ControlError> {
+        let a: PlayArgs = args("play", a)?;
+        if let Some(fps) = a.fps {
+            if !(fps > 0.0 && fps <= 240.0) {
+                return Err(ControlError::invalid(format!(
+                    "fps {fps} is outside (0, 240]"
+                )));
+            }
+        }
+        if self.play.is_some() {
+            return Err(ControlError::unavailable(
+                "already playing; play.stop first",
+            ));
+        }
+        let mut player = Player::open(&a.path, a.looped).map_err(ControlError::invalid)?;
+        let frames = player.len();
+        self.backend
+            .set_replay(true)
+            .map_err(|e| ControlError::failed(e.to_string()))?;
+        if let Err(e) = player.next(&mut self.backend) {
+            let _ = self.backend.set_replay(false);
+            return Err(ControlError::failed(e));
+        }
+        self.play = Some(player);
+        Ok(json!({ "frames": frames, "loop": a.looped }))
+    }
+
+    pub(super) fn stop_play(&mut self) {
+        if self.play.take().is_some() {
+            if let Err(e) = self.backend.set_replay(false) {
+                tracing::error!(error = %e, "cannot switch back to the camera");
+            }
+        }
+    }
+
+    /// The status report at `now`.
+    pub fn status(&mut self, now: Instant) -> Status {
+        let camera = self.play.is_none();
+        let (state, reason) = self.pipeline.state(now, camera);
+        let fps = self.pipeline.fps(now);
+        let (markers, suns) = self.pipeline.per_frame();
+        let (h50, h99) = self.pipeline.ht4d_ms();
+        let (l50, l99) = self.pipeline.latency_ms();
+        let mut ids: Vec<i32> = self
+            .pipeline
+            .blinkers
+            .iter()
+            .map(|b| b.id)
+            .filter(|&i| i >= 0)
+            .collect();
+        ids.sort_unstable();
+        ids.dedup();
+        let c = self.pipeline.counters.clone();
+        Status {
+            state,
+            reason,
+            backend: self.backend.kind().into(),
+            source: if camera { "camera" } else { "replay" }.into(),
+            fps,
+            frames: c.frames,
+            dropped_frames: self.dropped_total(),
+            tracker_drops: c.tracker_drops,
+            interrupts: c.interrupts,
+            missed_interrupts: c.missed,
+            detection_overflows: c.overflows,
+            dma_faults: c.dma_faults,
+            markers_per_frame: markers,
+            sun_points_per_frame: suns,
+            blinkers: self.pipeline.blinkers.len(),
+            identified_ids: ids,
+            ht4d_p50_ms: h50,
+            ht4d_p99_ms: h99,
+            latency_p50_ms: l50,
+            latency_p99_ms: l99,
+            recording: self.recording.status(),
+            thresholds: self.thresholds,
+            design_id: format!("{:#010x}", self.backend.design_id()),
+            watchdog_pings: self.notifier.pings(),
+            uptime_s: now.duration_since(self.started).as_secs_f64(),
+        }
+    }
+}
+
+fn thresholds_json(t: crate::thresholds::Thresholds) -> Value {
+    json!({ "marker": t.marker(), "diff": t.diff(), "sun": t.sun() })
+}

@@ -1,0 +1,138 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! The production [`Engine`]: `ht4d::Tracker` fed through blink_processor's gap logic.
+
+use ht4d::{Engine as _, Params, Point, Source, TimingFeeder, Tracker};
+
+use super::tracker::{Blinker, Engine};
+use crate::config::TrackerConfig;
+
+/// HT4D with its timing feeder.
+pub struct Ht4dEngine {
+    tracker: Tracker,
+    feeder: TimingFeeder,
+    points: Vec<Point>,
+}
+
+impl std::fmt::Debug for Ht4dEngine {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Ht4dEngine").finish_non_exhaustive()
+    }
+}
+
+impl Ht4dEngine {
+    /// Build the tracker from the configuration and the sequence file's text.
+    pub fn new(cfg: &TrackerConfig, sequences_text: &str) -> Result<Self, String> {
+        let format = ht4d::SequenceFormat {
+            manchester: cfg.manchester_code,
+            strict: true,
+        };
+        let sequences =
+            ht4d::parse_sequences(sequences_text, format).map_err(|e| format!("sequences: {e}"))?;
+        Self::with_sequences(cfg, sequences)
+    }
+
+    /// Build the tracker from parsed sequences.
+    pub fn with_sequences(cfg: &TrackerConfig, sequences: Vec<Vec<bool>>) -> Result<Self, String> {
+        let narrow = |name: &str, v: usize| {
+            u32::try_from(v).map_err(|_| format!("tracker.{name} = {v} is too large"))
+        };
+        let params = Params {
+            accumulator_length: cfg.accumulator_length,
+            pitch_steps: cfg.pitch_steps,
+            yaw_steps: cfg.yaw_steps,
+            max_pixel_shift: narrow("max_pixel_shift", cfg.max_pixel_shift)?,
+            nullify_radius: narrow("nullify_radius", cfg.nullify_radius)?,
+            reasonable_radius: narrow("reasonable_radius", cfg.reasonable_radius)?,
+            allowed_ber_per_seq: narrow("allowed_ber_per_seq", cfg.allowed_ber_per_seq)?,
+            ..Params::default()
+        };
+        let config = ht4d::Config::new(params, sequences).map_err(|e| format!("tracker: {e}"))?;
+        Ok(Self {
+            tracker: Tracker::new(config),
+            feeder: TimingFeeder::new(),
+            points: Vec::new(),
+        })
+    }
+
+    /// Bytes of tracker state.
+    pub fn state_bytes(&self) -> usize {
+        self.tracker.state_bytes()
+    }
+}
+
+impl Engine for Ht4dEngine {
+    fn step(
+        &mut self,
+        t_ns: u64,
+        points: &[(i32, i32)],
+        compute: bool,
+    ) -> Result<Option<Vec<Blinker>>, String> {
+        let stamp = i64::try_from(t_ns).map_err(|_| format!("frame time {t_ns} ns overflows"))?;
+        let gap = self.feeder.on_message(stamp);
+        // A wild gap (clock jump) would insert millions of frames; M empty frames already
+        // clear the accumulator, so more change nothing.
+        let gap = gap.min(self.tracker.config().params().accumulator_length as u64);
+        self.tracker.insert_empty_frames(gap);
+        self.points.clear();
+        self.points
+            .extend(points.iter().map(|&(x, y)| Point::new(x, y)));
+        self.tracker
+            .insert_frame(&self.points)
+            .map_err(|e| e.to_string())?;
+        if !compute {
+            return Ok(None);
+        }
+        let results = self.tracker.compute();
+        let blinkers = results
+            .tracks
+            .iter()
+            .map(|t| Blinker {
+                x: t.x,
+                y: t.y,
+                id: t.id.map_or(-1, |i| i32::try_from(i).unwrap_or(-1)),
+                visible: t.source == Source::Visible,
+                signal: t.signal.to_string(),
+                yaw: t.yaw,
+                pitch: t.pitch,
+            })
+            .collect();
+        Ok(Some(blinkers))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_sequences_and_parameters_are_reported() {
+        let cfg = TrackerConfig::default();
+        assert!(Ht4dEngine::new(&cfg, "")
+            .unwrap_err()
+            .starts_with("sequences:"));
+        let mut bad = cfg.clone();
+        bad.accumulator_length = 0;
+        assert!(Ht4dEngine::new(&bad, "1,0,1\n").is_err());
+    }
+
+    #[test]
+    fn a_steady_blinker_is_reported_with_its_position() {
+        let cfg = TrackerConfig::default();
+        let mut e = Ht4dEngine::new(&cfg, "1,1,0,1,0,0,0,1,1,1,0,0,1,0\n").unwrap();
+        let seq = [1, 1, 0, 1, 0, 0, 0, 1, 1, 1, 0, 0, 1, 0];
+        let mut last = None;
+        for f in 0..60u64 {
+            let on = seq[(f % 14) as usize] == 1;
+            let pts: Vec<(i32, i32)> = if on { vec![(200, 100)] } else { vec![] };
+            last = e
+                .step(1_000_000_000_000 + f * 16_666_667, &pts, true)
+                .unwrap();
+        }
+        let b = last.unwrap();
+        assert!(
+            b.iter()
+                .any(|b| (b.x - 200).abs() <= 1 && (b.y - 100).abs() <= 1),
+            "{b:?}"
+        );
+    }
+}

@@ -1,0 +1,114 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! `play`: feed recorded frames to the FPGA's HPS replay source, one per replay-consumed
+//! interrupt, so that the FPGA's detections are processed exactly as live ones.
+//!
+//! PNG folders are decoded lazily, one file per frame (the folder may be long). MCAP files are
+//! read once and at most [`MCAP_MAX_FRAMES`] images are kept in memory (the board has 1 GiB).
+
+use std::path::{Path, PathBuf};
+
+use super::backend::Backend;
+
+/// Images kept from an MCAP file (about 43 MB).
+pub const MCAP_MAX_FRAMES: usize = 120;
+const FRAME_BYTES: usize = 752 * 480;
+
+#[derive(Debug)]
+enum Frames {
+    Png(Vec<PathBuf>),
+    Memory(Vec<Vec<u8>>),
+}
+
+/// A replay in progress.
+#[derive(Debug)]
+pub struct Player {
+    frames: Frames,
+    next: usize,
+    looped: bool,
+    number: u32,
+}
+
+impl Player {
+    /// Open a PNG folder or an MCAP file.
+    pub fn open(path: &Path, looped: bool) -> Result<Self, String> {
+        let frames = if path.is_dir() {
+            let mut files: Vec<PathBuf> = std::fs::read_dir(path)
+                .map_err(|e| format!("cannot read {}: {e}", path.display()))?
+                .filter_map(Result::ok)
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|x| x.eq_ignore_ascii_case("png")))
+                .collect();
+            files.sort();
+            Frames::Png(files)
+        } else {
+            Frames::Memory(mcap_images(path)?)
+        };
+        let len = match &frames {
+            Frames::Png(f) => f.len(),
+            Frames::Memory(f) => f.len(),
+        };
+        if len == 0 {
+            return Err(format!("{} holds no 752x480 mono8 frames", path.display()));
+        }
+        Ok(Self {
+            frames,
+            next: 0,
+            looped,
+            number: 0,
+        })
+    }
+
+    /// Number of frames available.
+    pub fn len(&self) -> usize {
+        match &self.frames {
+            Frames::Png(f) => f.len(),
+            Frames::Memory(f) => f.len(),
+        }
+    }
+
+    /// Submit the next frame; `Err` ends the replay (end of input without `--loop`, bad file).
+    pub fn next<B: Backend>(&mut self, backend: &mut B) -> Result<(), String> {
+        if self.next >= self.len() {
+            if !self.looped {
+                return Err("end of replay input".into());
+            }
+            self.next = 0;
+        }
+        let pixels = match &self.frames {
+            Frames::Png(files) => load_png(&files[self.next])?,
+            Frames::Memory(f) => f[self.next].clone(),
+        };
+        self.next += 1;
+        self.number = self.number.wrapping_add(1);
+        backend
+            .submit_replay(self.number, &pixels)
+            .map_err(|e| e.to_string())
+    }
+}
+
+fn load_png(path: &Path) -> Result<Vec<u8>, String> {
+    let img = image::open(path).map_err(|e| format!("cannot decode {}: {e}", path.display()))?;
+    let image::DynamicImage::ImageLuma8(g) = img else {
+        return Err(format!("{} is not 8-bit grey", path.display()));
+    };
+    if g.dimensions() != (752, 480) {
+        let (w, h) = g.dimensions();
+        return Err(format!("{} is {w}x{h}, expected 752x480", path.display()));
+    }
+    Ok(g.into_raw())
+}
+
+fn mcap_images(path: &Path) -> Result<Vec<Vec<u8>>, String> {
+    let rec = uvdar_record::read::Recording::open(path).map_err(|e| e.to_string())?;
+    let mut out = Vec::new();
+    rec.frames(|f| {
+        if let Some(img) = f.image {
+            if out.len() < MCAP_MAX_FRAMES && img.data.len() == FRAME_BYTES {
+                out.push(img.data);
+            }
+        }
+        Ok(())
+    })
+    .map_err(|e| e.to_string())?;
+    Ok(out)
+}

@@ -1,0 +1,244 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! The daemon's side of recording: building frame records and driving `uvdar-record`'s thread.
+//!
+//! The recorder owns its thread and bounded queue; this module only translates the pipeline's
+//! types and keeps the session state that `status` reports.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use uvdar_record::{
+    BlinkerRecord, BlinkerSource, Compression, DetectionWord, EmitterRecord, FrameRecord, Image,
+    Pixel, RecorderConfig, RecorderHandle, RecorderState, RecordingMetadata, StatusRecord,
+};
+
+use super::pipeline::Processed;
+use crate::config::RecordingConfig;
+use crate::status::{RecordingStatus, Status};
+use crate::thresholds::Thresholds;
+
+/// Frame geometry (the recorder stores mono8 752×480).
+const WIDTH: u32 = 752;
+const HEIGHT: u32 = 480;
+
+/// Recording session state.
+#[derive(Debug, Default)]
+pub struct Recording {
+    handle: Option<RecorderHandle>,
+    last_file: Option<PathBuf>,
+    reason: Option<String>,
+    messages: u64,
+    dropped_before: u64,
+}
+
+/// What the daemon knows when a file starts (the recorder's metadata record).
+#[derive(Debug, Clone)]
+pub struct SessionInfo {
+    /// The configuration in force, TOML.
+    pub config_toml: String,
+    /// Thresholds in force.
+    pub thresholds: Thresholds,
+    /// FPGA design id text.
+    pub design_id: String,
+    /// The twin's scene seed.
+    pub scene_seed: Option<u64>,
+}
+
+/// Convert our thresholds into the recorder's.
+pub fn rec_thresholds(t: Thresholds) -> uvdar_record::Thresholds {
+    uvdar_record::Thresholds {
+        marker: t.marker(),
+        diff: t.diff(),
+        sun: t.sun(),
+    }
+}
+
+impl Recording {
+    /// Whether a session is open (the recorder may still have stopped by itself).
+    pub fn is_active(&self) -> bool {
+        self.handle.is_some()
+    }
+
+    /// Start a session in `dir` with `settings`; refuses when one is open.
+    pub fn start(
+        &mut self,
+        dir: &Path,
+        settings: &RecordingConfig,
+        queue: usize,
+        info: &SessionInfo,
+    ) -> Result<PathBuf, String> {
+        if let Some(h) = &self.handle {
+            if matches!(h.state(), RecorderState::Recording { .. }) {
+                return Err(format!("already recording to {}", h.first_file().display()));
+            }
+            // The recorder stopped by itself (free space, write error): close it first.
+            self.stop()?;
+        }
+        let mut config = RecorderConfig::new(dir);
+        config.writer.compression = Compression::parse(&settings.compression)
+            .ok_or_else(|| format!("unknown compression {}", settings.compression))?;
+        config.writer.image_every = settings.image_every;
+        config.rotate_bytes = (settings.rotate_mib > 0).then_some(settings.rotate_mib << 20);
+        config.rotate_duration =
+            (settings.rotate_seconds > 0).then(|| Duration::from_secs(settings.rotate_seconds));
+        config.free_space_floor = settings.min_free_mib << 20;
+        config.queue_depth = queue;
+        let meta = RecordingMetadata {
+            daemon_version: env!("CARGO_PKG_VERSION").into(),
+            config: info.config_toml.clone(),
+            thresholds: rec_thresholds(info.thresholds),
+            fpga_design_id: info.design_id.clone(),
+            scene_seed: info.scene_seed,
+            extra: [("clock".to_owned(), "CLOCK_MONOTONIC".to_owned())].into(),
+        };
+        let handle = RecorderHandle::spawn(config, meta).map_err(|e| e.to_string())?;
+        let file = handle.first_file().to_owned();
+        tracing::info!(file = %file.display(), "recording started");
+        self.last_file = Some(file.clone());
+        self.reason = None;
+        self.dropped_before = 0;
+        self.handle = Some(handle);
+        Ok(file)
+    }
+
+    /// Finish the session; returns the files written.
+    pub fn stop(&mut self) -> Result<Vec<PathBuf>, String> {
+        let Some(h) = self.handle.take() else {
+            return Err("not recording".into());
+        };
+        self.dropped_before += h.dropped();
+        match h.stop() {
+            Ok(summary) => {
+                tracing::info!(
+                    files = summary.files.len(),
+                    frames = summary.frames,
+                    reason = %summary.reason,
+                    "recording finished"
+                );
+                if let Some(f) = summary.files.last() {
+                    self.last_file = Some(f.clone());
+                }
+                Ok(summary.files)
+            }
+            Err(e) => {
+                self.reason = Some(e.to_string());
+                Err(e.to_string())
+            }
+        }
+    }
+
+    /// Hand one processed frame to the recorder (never blocks).
+    pub fn submit(
+        &mut self,
+        p: &Processed,
+        image: Option<&[u8]>,
+        truth: Option<Vec<EmitterRecord>>,
+        status: Option<&Status>,
+    ) {
+        let Some(h) = &self.handle else { return };
+        let rec = frame_record(p, image, truth, status);
+        if h.send(rec).is_ok() {
+            self.messages += 1;
+        }
+    }
+
+    /// The recording part of `status`.
+    pub fn status(&mut self) -> RecordingStatus {
+        let (state, file, dropped) = match &self.handle {
+            None => (
+                "off".to_owned(),
+                self.last_file.clone(),
+                self.dropped_before,
+            ),
+            Some(h) => match h.state() {
+                RecorderState::Recording { path } => {
+                    self.last_file = Some(path.clone());
+                    (
+                        "recording".to_owned(),
+                        Some(path),
+                        self.dropped_before + h.dropped(),
+                    )
+                }
+                RecorderState::Stopped { reason } => {
+                    self.reason = Some(reason.to_string());
+                    (
+                        "stopped".to_owned(),
+                        self.last_file.clone(),
+                        self.dropped_before + h.dropped(),
+                    )
+                }
+            },
+        };
+        RecordingStatus {
+            state,
+            file: file.map(|f| f.display().to_string()),
+            reason: self.reason.clone(),
+            messages: self.messages,
+            dropped,
+        }
+    }
+}
+
+fn pixels(list: &[(i32, i32)]) -> Vec<Pixel> {
+    list.iter().map(|&(x, y)| Pixel { x, y }).collect()
+}
+
+/// Build the recorder's record of one frame.
+pub fn frame_record(
+    p: &Processed,
+    image: Option<&[u8]>,
+    truth: Option<Vec<EmitterRecord>>,
+    status: Option<&Status>,
+) -> FrameRecord {
+    let d = &p.detections;
+    let blinkers = p.computed.then(|| {
+        p.blinkers
+            .iter()
+            .map(|b| BlinkerRecord {
+                x: b.x,
+                y: b.y,
+                id: b.id,
+                signal: b.signal.chars().map(|c| c == '1').collect(),
+                yaw: b.yaw,
+                pitch: b.pitch,
+                source: if b.visible {
+                    BlinkerSource::Visible
+                } else {
+                    BlinkerSource::Hough
+                },
+            })
+            .collect()
+    });
+    FrameRecord {
+        frame: u64::from(d.frame),
+        log_time_ns: d.irq_ns,
+        image: image.and_then(|px| Image::from_pixels(WIDTH, HEIGHT, px)),
+        words: d
+            .words
+            .iter()
+            .map(|&w| DetectionWord::from_raw(w))
+            .collect(),
+        markers: pixels(&d.markers),
+        sun_points: pixels(&d.sun_points),
+        blinkers,
+        truth,
+        status: status.map(status_record),
+    }
+}
+
+fn status_record(s: &Status) -> StatusRecord {
+    StatusRecord {
+        state: s.state.name().into(),
+        fps: s.fps,
+        frames: s.frames,
+        dropped_frames: s.dropped_frames,
+        missed_interrupts: s.missed_interrupts,
+        markers_per_frame: s.markers_per_frame,
+        ids: s.identified_ids.clone(),
+        ht4d_p50_ms: s.ht4d_p50_ms.unwrap_or(0.0),
+        ht4d_p99_ms: s.ht4d_p99_ms.unwrap_or(0.0),
+        latency_p99_ms: s.latency_p99_ms.unwrap_or(0.0),
+        thresholds: rec_thresholds(s.thresholds),
+        fpga_design_id: s.design_id.clone(),
+    }
+}

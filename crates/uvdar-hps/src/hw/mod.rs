@@ -1,0 +1,369 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! The hardware backend: the board's devices, or the twin's devroot through the same code.
+//!
+//! | what            | board                                   | twin devroot            |
+//! |-----------------|-----------------------------------------|-------------------------|
+//! | interrupts      | `/dev/uvdar-irq` (uvdar_irq char device)| `DEVROOT/uvdar-irq.sock`|
+//! | registers, BRAM | `/dev/mem` (CAP_SYS_RAWIO)              | `DEVROOT/mem`           |
+//! | u-dma-buf       | `/sys/class/u-dma-buf/udmabuf0` + mem   | `DEVROOT/udmabuf0` + mem|
+//!
+//! Start-up refuses, with a message naming the device, a missing node, missing permissions, a
+//! bitstream that is not the UVDAR design, and a u-dma-buf too small for the rings.
+
+mod layout;
+mod udmabuf;
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use fpga_regs::{
+    map, regmap, Control, DetBufConfig, Fpga, FpgaError, IrqSet, MmioRegion, VideoSource,
+};
+use mio::unix::SourceFd;
+use mio::{Interest, Registry, Token};
+use uvdar_irq::{Event, IrqDevice};
+
+pub use self::layout::Layout;
+pub use self::udmabuf::UdmaBuf;
+use crate::daemon::backend::{Backend, BackendError, DetectionFrame, HwEvent};
+use crate::thresholds::Thresholds;
+
+/// Where the backend finds its devices.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct DevicePaths {
+    /// Interrupt endpoint: the char device, or the twin's socket.
+    pub irq: PathBuf,
+    /// Physical memory (registers, frame BRAM, and the u-dma-buf when `udmabuf_dev` is None).
+    pub mem: PathBuf,
+    /// u-dma-buf attribute directory (`phys_addr`, `size`, `sync_*`).
+    pub udmabuf_attrs: PathBuf,
+    /// True on the twin (the name reported by `status`).
+    pub twin: bool,
+}
+
+impl DevicePaths {
+    /// The board's devices as configured.
+    pub fn board(c: &crate::config::DeviceConfig) -> Self {
+        Self {
+            irq: c.irq.clone(),
+            mem: c.mem.clone(),
+            udmabuf_attrs: Path::new("/sys/class/u-dma-buf").join(&c.udmabuf),
+            twin: false,
+        }
+    }
+
+    /// A twin devroot's files.
+    pub fn devroot(root: &Path) -> Self {
+        Self {
+            irq: root.join("uvdar-irq.sock"),
+            mem: root.join("mem"),
+            udmabuf_attrs: root.join("udmabuf0"),
+            twin: true,
+        }
+    }
+}
+
+/// Names of the lines the pipeline needs.
+const FRAME_LINE: &str = "frame";
+const DET_LINE: &str = "detections";
+const REPLAY_LINE: &str = "replay";
+
+/// The FPGA reached through mapped windows and the interrupt endpoint.
+#[derive(Debug)]
+pub struct HwBackend {
+    irq: IrqDevice,
+    names: Vec<String>,
+    lines: [u32; 3],
+    fpga: Fpga<MmioRegion>,
+    bram: MmioRegion,
+    buf: UdmaBuf,
+    layout: Layout,
+    design_id: u32,
+    twin: bool,
+    events: Vec<Event>,
+    words: Vec<u32>,
+    next_slot: usize,
+    fpga_dropped: u64,
+    source: VideoSource,
+}
+
+fn open_err(path: &Path, e: impl std::fmt::Display) -> BackendError {
+    BackendError::Open {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    }
+}
+
+fn bus(e: FpgaError) -> BackendError {
+    BackendError::Bus(e.to_string())
+}
+
+impl HwBackend {
+    /// Open every device, check the design and the buffer, and start the FPGA pipeline.
+    pub fn open(paths: &DevicePaths, ring_slots: usize) -> Result<Self, BackendError> {
+        let irq = if paths.twin {
+            IrqDevice::connect(&paths.irq, Duration::from_secs(5))
+        } else {
+            IrqDevice::open(&paths.irq)
+        }
+        .map_err(|e| open_err(&paths.irq, e))?;
+        let names: Vec<String> = irq.lines().iter().map(|l| l.name.clone()).collect();
+        let find = |name: &str| {
+            irq.line(name)
+                .map(|l| l.index)
+                .map_err(|_| BackendError::MissingLine {
+                    line: name.into(),
+                    offered: names.join(","),
+                })
+        };
+        let lines = [find(FRAME_LINE)?, find(DET_LINE)?, find(REPLAY_LINE)?];
+        let regs = MmioRegion::open(&paths.mem, map::REGS_PHYS, regmap::REGS_SIZE)
+            .map_err(|e| open_err(&paths.mem, e))?;
+        let fpga = Fpga::new(regs).map_err(bus)?;
+        let design_id = fpga.design_id().map_err(bus)?;
+        match fpga.check_design() {
+            Ok(_) => {}
+            Err(FpgaError::UnknownDesign { id, .. }) => {
+                return Err(BackendError::WrongDesign {
+                    found: id,
+                    expected: regmap::DESIGN_ID,
+                })
+            }
+            Err(FpgaError::UnsupportedVersion { found, .. }) => {
+                return Err(BackendError::WrongVersion {
+                    found_major: found.major,
+                    found_minor: found.minor,
+                    expected_major: regmap::VERSION_MAJOR,
+                })
+            }
+            Err(e) => return Err(bus(e)),
+        }
+        let bram = MmioRegion::open(&paths.mem, map::FRAME_BRAM.base, map::FRAME_BYTES)
+            .map_err(|e| open_err(&paths.mem, e))?;
+        let (phys, size) = udmabuf::attributes(&paths.udmabuf_attrs)?;
+        let layout = Layout::new(ring_slots);
+        let name = paths
+            .udmabuf_attrs
+            .file_name()
+            .map_or("udmabuf", |n| n.to_str().unwrap_or("?"));
+        if size < layout.total() as u64 {
+            return Err(BackendError::BufferTooSmall {
+                name: name.into(),
+                size,
+                needed: layout.total() as u64,
+            });
+        }
+        let buf = UdmaBuf::open(&paths.mem, &paths.udmabuf_attrs, phys, layout.total())?;
+        let mut hw = Self {
+            irq,
+            names,
+            lines,
+            fpga,
+            bram,
+            buf,
+            layout,
+            design_id,
+            twin: paths.twin,
+            events: Vec::with_capacity(64),
+            words: Vec::new(),
+            next_slot: 0,
+            fpga_dropped: 0,
+            source: VideoSource::Camera,
+        };
+        hw.start()?;
+        Ok(hw)
+    }
+
+    fn start(&mut self) -> Result<(), BackendError> {
+        let f = &self.fpga;
+        f.set_control(Control::default()).map_err(bus)?;
+        let det = DetBufConfig {
+            slot_words: Layout::DET_SLOT_WORDS,
+            slots: Layout::DET_SLOTS,
+        };
+        let addr = u32::try_from(self.buf.phys() + self.layout.det_offset() as u64)
+            .map_err(|_| BackendError::Unsupported("u-dma-buf above 4 GiB".into()))?;
+        f.set_det_buffer(addr, det).map_err(bus)?;
+        f.ack_irq(IrqSet::ALL).map_err(bus)?;
+        f.set_irq_mask(IrqSet::ALL).map_err(bus)?;
+        let c = Control {
+            run: true,
+            source: self.source,
+            pause: false,
+        };
+        f.set_control(c).map_err(bus)
+    }
+
+    fn line_name(&self, line: u32) -> &str {
+        self.names.get(line as usize).map_or("?", String::as_str)
+    }
+
+    fn on_frame(&mut self, out: &mut Vec<HwEvent>) -> Result<(), BackendError> {
+        let frame = self.fpga.bram_frame().map_err(bus)?;
+        self.fpga.ack_irq(IrqSet::FRAME).map_err(bus)?;
+        // CPU copy from the BRAM window into the ring (the DMA-330 path is not wired yet,
+        // see docs/daemon.md): ~7 ms per frame at the measured 51 MB/s of the H2F bridge.
+        let slot = self.next_slot;
+        self.next_slot = (self.next_slot + 1) % self.layout.slots();
+        let mut px = vec![0u8; map::FRAME_BYTES];
+        self.bram
+            .read_bytes(0, &mut px)
+            .map_err(|e| BackendError::Bus(e.to_string()))?;
+        self.buf.write(self.layout.slot_offset(slot), &px)?;
+        out.push(HwEvent::Frame { frame, slot });
+        Ok(())
+    }
+
+    fn on_detections(&mut self, ts: u64, out: &mut Vec<HwEvent>) -> Result<(), BackendError> {
+        let (last, frame) = self.fpga.det_last().map_err(bus)?;
+        self.fpga.ack_irq(IrqSet::DETECTIONS).map_err(bus)?;
+        let count = usize::from(last.count).min(usize::from(Layout::DET_SLOT_WORDS) - 1);
+        let slot = usize::from(last.slot) % usize::from(Layout::DET_SLOTS);
+        self.words.resize(count, 0);
+        let off = self.layout.det_offset() + slot * usize::from(Layout::DET_SLOT_WORDS) * 4;
+        self.buf.sync_for_cpu(off, count * 4);
+        self.buf.read_words(off, &mut self.words)?;
+        out.push(HwEvent::Detections(DetectionFrame {
+            frame,
+            irq_ns: ts,
+            words: std::mem::take(&mut self.words),
+            truncated: last.truncated,
+        }));
+        Ok(())
+    }
+}
+
+impl Backend for HwBackend {
+    fn kind(&self) -> &'static str {
+        if self.twin {
+            "twin"
+        } else {
+            "hw"
+        }
+    }
+
+    fn design_id(&self) -> u32 {
+        self.design_id
+    }
+
+    fn line_names(&self) -> Vec<String> {
+        self.names.clone()
+    }
+
+    fn register(&mut self, registry: &Registry, token: Token) -> std::io::Result<()> {
+        use std::os::fd::AsRawFd;
+        registry.register(
+            &mut SourceFd(&self.irq.as_raw_fd()),
+            token,
+            Interest::READABLE,
+        )
+    }
+
+    fn ready(&mut self, out: &mut Vec<HwEvent>) -> Result<(), BackendError> {
+        loop {
+            let mut events = std::mem::take(&mut self.events);
+            events.clear();
+            let n = self
+                .irq
+                .read_events(&mut events)
+                .map_err(|e| BackendError::Irq(e.to_string()))?;
+            for ev in &events {
+                let name = self.line_name(ev.line).to_owned();
+                if ev.lost > 0 {
+                    out.push(HwEvent::Missed {
+                        line: name.clone(),
+                        count: u64::from(ev.lost),
+                    });
+                }
+                out.push(HwEvent::Interrupt { line: name });
+                if ev.line == self.lines[0] {
+                    self.on_frame(out)?;
+                } else if ev.line == self.lines[1] {
+                    self.on_detections(ev.timestamp_ns, out)?;
+                } else if ev.line == self.lines[2] {
+                    let frame = self.fpga.replay_done().map_err(bus)?;
+                    self.fpga.ack_irq(IrqSet::REPLAY).map_err(bus)?;
+                    out.push(HwEvent::ReplayConsumed { frame });
+                }
+                if ev.masked {
+                    self.irq
+                        .enable(ev.line)
+                        .map_err(|e| BackendError::Irq(e.to_string()))?;
+                }
+            }
+            self.events = events;
+            if n == 0 {
+                return Ok(());
+            }
+        }
+    }
+
+    fn set_thresholds(&mut self, t: Thresholds) -> Result<(), BackendError> {
+        let regs = fpga_regs::Thresholds {
+            marker: t.marker(),
+            diff: t.diff(),
+            sun: t.sun(),
+        };
+        self.fpga.set_thresholds(regs).map_err(bus)
+    }
+
+    fn thresholds(&self) -> Result<Thresholds, BackendError> {
+        let t = self.fpga.thresholds().map_err(bus)?;
+        Thresholds::new(t.marker, t.diff, t.sun).map_err(|e| BackendError::Bus(e.to_string()))
+    }
+
+    fn frame(&self, slot: usize) -> Option<Vec<u8>> {
+        if slot >= self.layout.slots() {
+            return None;
+        }
+        let mut px = vec![0u8; map::FRAME_BYTES];
+        self.buf
+            .sync_for_cpu(self.layout.slot_offset(slot), px.len());
+        self.buf
+            .read_bytes(self.layout.slot_offset(slot), &mut px)
+            .ok()?;
+        Some(px)
+    }
+
+    fn fpga_dropped(&self) -> u64 {
+        self.fpga
+            .dropped_frames()
+            .map_or(self.fpga_dropped, u64::from)
+    }
+
+    fn set_replay(&mut self, replay: bool) -> Result<(), BackendError> {
+        self.source = if replay {
+            VideoSource::Replay
+        } else {
+            VideoSource::Camera
+        };
+        let c = Control {
+            run: true,
+            source: self.source,
+            pause: false,
+        };
+        self.fpga.set_control(c).map_err(bus)
+    }
+
+    fn submit_replay(&mut self, frame: u32, pixels: &[u8]) -> Result<(), BackendError> {
+        if pixels.len() != map::FRAME_BYTES {
+            return Err(BackendError::Unsupported(format!(
+                "replay frame of {} bytes, expected {}",
+                pixels.len(),
+                map::FRAME_BYTES
+            )));
+        }
+        self.bram
+            .write_bytes(0, pixels)
+            .map_err(|e| BackendError::Bus(e.to_string()))?;
+        self.fpga.submit_replay_frame(frame).map_err(bus)
+    }
+
+    fn stop(&mut self) {
+        self.fpga_dropped = self.fpga_dropped();
+        if let Err(e) = self.fpga.set_control(Control::default()) {
+            tracing::warn!(error = %e, "cannot stop the fpga pipeline");
+        }
+        let _ = self.fpga.set_irq_mask(IrqSet::NONE);
+    }
+}
