@@ -196,7 +196,7 @@ pub fn markdown() -> String {
             r.name,
             r.access.short(),
             r.reset,
-            r.doc
+            cell(r.doc)
         );
     }
     for r in REGISTERS.iter().filter(|r| !r.fields.is_empty()) {
@@ -208,11 +208,16 @@ pub fn markdown() -> String {
             } else {
                 format!("{}–{}", f.lsb + f.width - 1, f.lsb)
             };
-            let _ = writeln!(s, "| {bits} | {} | {} |", f.name, f.doc);
+            let _ = writeln!(s, "| {bits} | {} | {} |", f.name, cell(f.doc));
         }
     }
     s.push_str(&static_sections());
     s
+}
+
+/// Escape a table cell (a `|` in a description would end the cell).
+fn cell(text: &str) -> String {
+    text.replace('|', "\\|")
 }
 
 fn static_sections() -> String {
@@ -284,5 +289,9 @@ mod tests {
             );
         }
         assert!(m.contains("## Detection post-processing"));
+        // Every register row has exactly 5 cells even if its description contains a `|`.
+        for line in m.lines().filter(|l| l.starts_with("| `0x")) {
+            assert_eq!(line.replace("\\|", "").matches('|').count(), 6, "{line}");
+        }
     }
 }
