@@ -46,10 +46,23 @@ if grep -qx 'alias=of:N\*T\*Cuvdar,uvdar-irq' <<< "$mi" && grep -q "^vermagic=$k
 else
 	bad "uvdar_irq.ko alias/vermagic"
 fi
-printf '#include "uvdar_irq.h"\nint main(void) { return sizeof(struct uvdar_irq_event) != 24; }\n' > "$K/hdr.c"
+# The sizes the Rust mirror asserts must hold for 32-bit ARM EABI and x86-64 alike.
+cat > "$K/hdr.c" <<'C'
+#include <stddef.h>
+#include "uvdar_irq.h"
+_Static_assert(sizeof(struct uvdar_irq_event) == 24, "event");
+_Static_assert(offsetof(struct uvdar_irq_event, timestamp_ns) == 16, "event.timestamp_ns");
+_Static_assert(sizeof(struct uvdar_irq_line_info) == 32, "line_info");
+_Static_assert(sizeof(struct uvdar_irq_device_info) == 16, "device_info");
+_Static_assert(sizeof(struct uvdar_irq_counters) == 32, "counters");
+_Static_assert(offsetof(struct uvdar_irq_counters, interrupts) == 8, "counters.interrupts");
+_Static_assert(sizeof(struct uvdar_irq_window_info) == 48, "window_info");
+_Static_assert(offsetof(struct uvdar_irq_window_info, phys) == 8, "window_info.phys");
+int main(void) { return 0; }
+C
 for cc in gcc arm-linux-gnueabihf-gcc; do
-	if $cc -std=c99 -Wall -Wextra -Werror -pedantic -I include/uapi -c -o "$K/hdr.o" "$K/hdr.c"; then
-		ok "uapi header compiles alone ($cc, C99, -pedantic -Werror)"
+	if $cc -std=c11 -Wall -Wextra -Werror -pedantic -I include/uapi -c -o "$K/hdr.o" "$K/hdr.c"; then
+		ok "uapi header compiles alone with the layout the Rust mirror asserts ($cc, C11 -pedantic)"
 	else
 		bad "uapi header with $cc"
 	fi

@@ -146,6 +146,10 @@ impl IrqDevice {
         let mut buf = vec![0u8; abi::MAX_LINES * LINE_INFO_SIZE + 1];
         let n = socket::recv(fd.as_raw_fd(), &mut buf, MsgFlags::MSG_DONTWAIT)
             .map_err(|e| IrqError::sys("recv", e))?;
+        if n == 0 {
+            // The twin closed the connection before sending anything.
+            return Err(IrqError::DeviceGone);
+        }
         let lines = parse_line_table(&buf[..n])?;
         Ok(Self::new(fd, Backend::Socket, path, lines, Vec::new(), 0))
     }
@@ -505,5 +509,58 @@ impl Line {
             enabled: raw.enabled != 0,
             masked: raw.masked != 0,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::endpoint::encode_line_table;
+
+    fn entry(line: u32, trigger: u32, name: &str) -> Vec<u8> {
+        RawLineInfo {
+            line,
+            trigger,
+            enabled: 1,
+            masked: 0,
+            name: abi::encode_name(name).unwrap(),
+        }
+        .to_bytes()
+        .to_vec()
+    }
+
+    #[test]
+    fn a_line_table_round_trips() {
+        let bytes =
+            encode_line_table(&[("frame", Trigger::Level), ("dma0", Trigger::Edge)]).unwrap();
+        let lines = parse_line_table(&bytes).unwrap();
+        assert_eq!(lines.len(), 2);
+        assert_eq!(
+            (lines[0].name.as_str(), lines[0].trigger),
+            ("frame", Trigger::Level)
+        );
+        assert_eq!(
+            (lines[1].index, lines[1].enabled, lines[1].masked),
+            (1, true, false)
+        );
+    }
+
+    #[test]
+    fn malformed_line_tables_are_refused_with_the_reason() {
+        let reason = |bytes: &[u8]| match parse_line_table(bytes) {
+            Err(IrqError::BadLineTable { reason }) => reason,
+            other => panic!("expected BadLineTable, got {other:?}"),
+        };
+        assert!(reason(&[]).contains("0 bytes"));
+        assert!(reason(&[0; 33]).contains("33 bytes"));
+        assert!(reason(&entry(1, abi::TRIGGER_EDGE, "frame")).contains("entry 0 describes line 1"));
+        assert!(reason(&entry(0, 7, "frame")).contains("unknown trigger type 7"));
+        let mut no_nul = entry(0, abi::TRIGGER_EDGE, "x");
+        no_nul[16..32].fill(b'a');
+        assert!(reason(&no_nul).contains("no NUL-terminated"));
+        let many: Vec<u8> = (0..33)
+            .flat_map(|i| entry(i, abi::TRIGGER_EDGE, "l"))
+            .collect();
+        assert!(reason(&many).contains("33 lines"));
     }
 }
