@@ -8,6 +8,10 @@
 #   include/uapi/linux/input-event-codes.h   target of dt-bindings/input/linux-event-codes.h
 #   scripts/checkpatch.pl, scripts/spelling.txt, scripts/const_structs.checkpatch   (kmod checks)
 #   drivers/tty/serial/xilinx_uartps.c                                               (QEMU zynq console)
+#   every Kconfig file, scripts/Kconfig.include and the scripts/*.sh it runs,
+#   arch/arm/configs/socfpga_defconfig
+#       (scripts/test.d/55 merges buildroot/board/de10nano/linux.fragment into socfpga_defconfig
+#       with kconfiglib and checks every option survives)
 # The .deb is fetched with `apt-get download` (no root needed, nothing installed on the host)
 # and kept in the lab so a rerun does no network traffic. Idempotent: a stamp file records the
 # package version and the member list; if both match, nothing is done.
@@ -27,6 +31,10 @@ members=(
 	scripts/spelling.txt
 	scripts/const_structs.checkpatch
 	drivers/tty/serial/xilinx_uartps.c
+	scripts/Kconfig.include
+	arch/arm/configs/socfpga_defconfig
+	'*Kconfig*'
+	'scripts/*.sh'
 )
 
 version=$(apt-cache policy "$pkg" | awk '/Candidate:/ { print $2 }')
@@ -56,7 +64,7 @@ tmp=$(mktemp -d "$lab/.linux-source.XXXXXX")
 trap 'rm -rf "$tmp"' EXIT
 echo "30-linux-source: extracting ${#members[@]} paths from $(basename "$deb")"
 dpkg-deb --fsys-tarfile "$deb" | tar -x -C "$tmp" ./usr/src/linux-source-6.1.tar.xz
-tar -xJf "$tmp/usr/src/linux-source-6.1.tar.xz" -C "$tmp" \
+tar -xJf "$tmp/usr/src/linux-source-6.1.tar.xz" -C "$tmp" --wildcards \
 	"${members[@]/#/linux-source-6.1/}"
 rm -f "$tmp/usr/src/linux-source-6.1.tar.xz"
 echo "$stamp_want" >"$tmp/linux-source-6.1/.stamp"

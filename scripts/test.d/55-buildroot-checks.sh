@@ -5,8 +5,8 @@
 # Runs shellcheck on our scripts, buildroot/utils/check-external.py (Kconfig via kconfiglib, package
 # makefile naming, defconfig, genimage/boot.cmd consistency) on the real tree and on broken
 # copies it must reject, boot.cmd compiled by mkimage, and genimage.cfg run for real by
-# Debian's genimage on stand-in inputs, then the card image's MBR and file systems inspected.
-# About 5 s. What only a full Buildroot build checks: docs/board-bringup.md.
+# Debian's genimage on stand-in inputs, then the card image's MBR and file systems inspected;
+# the kernel config fragment merged with the kernel's kconfig. About 20 s. What only a full Buildroot build checks: docs/board-bringup.md.
 set -uo pipefail
 
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
@@ -67,6 +67,22 @@ reject "boot script naming another DTB" "uvdar_fdt is not" \
 	board/de10nano/boot.cmd 's/^setenv uvdar_fdt .*/setenv uvdar_fdt socfpga_cyclone5_de10_nano.dtb/'
 rm -rf "$work/mutant"
 
+# The kernel fragment, merged into socfpga_defconfig by the kernel's own kconfig (Debian's
+# linux-kbuild-6.1) over linux-source-6.1's Kconfig files: every option must survive.
+ksrc=$lab/linux-source-6.1
+frag=$board/linux.fragment
+merge() { "$repo/buildroot/utils/check-linux-fragment.sh" "$ksrc" "$ksrc/arch/arm/configs/socfpga_defconfig" "$1"; }
+expect "linux.fragment survives the merge into socfpga_defconfig" merge "$frag"
+# reject_frag NAME PATTERN SED-EXPR: a broken fragment must be reported
+reject_frag() {
+	sed "$3" "$frag" >"$work/frag"
+	if merge "$work/frag" >"$work.last" 2>&1; then bad "fragment check rejects: $1 (not detected)"
+	elif grep -qE "$2" "$work.last"; then ok "fragment check rejects: $1"
+	else bad "fragment check rejects: $1 (failed, but not with /$2/)"; cat "$work.last"; fi
+}
+reject_frag "misspelt option" "FAIL: CONFIG_DMA_CMAX=y" 's/^CONFIG_DMA_CMA=y/CONFIG_DMA_CMAX=y/'
+reject_frag "option whose dependency is off" "FAIL: CONFIG_DMA_CMA=y" 's/^CONFIG_CMA=y/# CONFIG_CMA is not set/'
+
 # boot.cmd as U-Boot will get it: mkimage wraps it; the header must say "script".
 expect "mkimage compiles boot.cmd" \
 	mkimage -A arm -O linux -T script -C none -n uvdar -d "$board/boot.cmd" "$work/boot.scr"
@@ -79,7 +95,7 @@ mkdir -p "$in" "$work/root" "$work/tmp" "$work/out"
 for f in zImage socfpga_cyclone5_de10nano_uvdar.dtb uvdar.rbf; do printf '%s stand-in\n' "$f" >"$in/$f"; done
 printf 'SFP-STAND-IN' >"$in/u-boot-with-spl.sfp"
 cp "$work/boot.scr" "$in/boot.scr" 2>/dev/null || true
-mke2fs -q -t ext4 -L rootfs "$in/rootfs.ext4" 16M
+mke2fs -q -F -t ext4 -L rootfs "$in/rootfs.ext4" 16M >/dev/null 2>&1
 expect "genimage builds sdcard.img from board/de10nano/genimage.cfg" \
 	genimage --rootpath "$work/root" --tmppath "$work/tmp" --inputpath "$in" \
 	--outputpath "$work/out" --config "$board/genimage.cfg"
