@@ -10,20 +10,19 @@ use std::time::{Duration, Instant};
 
 use nix::errno::Errno;
 use nix::poll::{PollFd, PollFlags, PollTimeout};
-use nix::sys::socket::{self, AddressFamily, MsgFlags, SockFlag, SockType, UnixAddr};
 
-use crate::abi::{self, RawEvent, RawLineInfo, EVENT_SIZE, LINE_INFO_SIZE};
+use crate::abi::{RawEvent, EVENT_SIZE};
 use crate::error::IrqError;
 use crate::sys;
-use crate::types::{Counters, Event, Line, ReaderStats, Trigger, Window};
+use crate::types::{Counters, Event, Line, ReaderStats, Window};
 
 /// Records fetched per read(2) from the char device.
-const BATCH: usize = 64;
+pub(crate) const BATCH: usize = 64;
 /// How long [`IrqDevice::open`] waits for the twin's line table.
 pub const LINE_TABLE_TIMEOUT: Duration = Duration::from_secs(5);
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Backend {
+pub(crate) enum Backend {
     CharDevice,
     Socket,
 }
@@ -35,7 +34,7 @@ enum Backend {
 /// [`IrqDevice::next_event`]. Sequence gaps are counted per line ([`Event::lost`]).
 #[derive(Debug)]
 pub struct IrqDevice {
-    fd: OwnedFd,
+    pub(crate) fd: OwnedFd,
     backend: Backend,
     path: PathBuf,
     lines: Vec<Line>,
@@ -43,7 +42,7 @@ pub struct IrqDevice {
     queue_len: u32,
     last_seq: Vec<Option<u32>>,
     lost: Vec<u64>,
-    stats: ReaderStats,
+    pub(crate) stats: ReaderStats,
     pending: VecDeque<Event>,
     buf: Vec<u8>,
 }
@@ -105,56 +104,7 @@ impl IrqDevice {
         ))
     }
 
-    /// Connect to the twin's SOCK_SEQPACKET endpoint and take its line table (the first packet).
-    pub fn connect(path: impl AsRef<Path>, timeout: Duration) -> Result<Self, IrqError> {
-        let path = path.as_ref();
-        let open_err = |e: Errno| IrqError::Open {
-            path: path.to_owned(),
-            source: e.into(),
-        };
-        let fd = socket::socket(
-            AddressFamily::Unix,
-            SockType::SeqPacket,
-            SockFlag::SOCK_CLOEXEC | SockFlag::SOCK_NONBLOCK,
-            None,
-        )
-        .map_err(open_err)?;
-        let addr = UnixAddr::new(path).map_err(open_err)?;
-        socket::connect(fd.as_raw_fd(), &addr).map_err(open_err)?;
-        Self::from_socket(fd, path, timeout)
-    }
-
-    /// Use an already connected SOCK_SEQPACKET socket (the twin's protocol): wait up to
-    /// `timeout` for the line table. `path` is only used in messages.
-    pub fn from_socket(
-        fd: OwnedFd,
-        path: impl AsRef<Path>,
-        timeout: Duration,
-    ) -> Result<Self, IrqError> {
-        let path = path.as_ref();
-        let flags = nix::fcntl::fcntl(fd.as_raw_fd(), nix::fcntl::F_GETFL)
-            .map_err(|e| IrqError::sys("fcntl", e))?;
-        let flags = nix::fcntl::OFlag::from_bits_retain(flags) | nix::fcntl::OFlag::O_NONBLOCK;
-        nix::fcntl::fcntl(fd.as_raw_fd(), nix::fcntl::F_SETFL(flags))
-            .map_err(|e| IrqError::sys("fcntl", e))?;
-        if !poll_readable(fd.as_fd(), Some(timeout))? {
-            return Err(IrqError::NoLineTable {
-                path: path.to_owned(),
-                timeout_ms: u64::try_from(timeout.as_millis()).unwrap_or(u64::MAX),
-            });
-        }
-        let mut buf = vec![0u8; abi::MAX_LINES * LINE_INFO_SIZE + 1];
-        let n = socket::recv(fd.as_raw_fd(), &mut buf, MsgFlags::MSG_DONTWAIT)
-            .map_err(|e| IrqError::sys("recv", e))?;
-        if n == 0 {
-            // The twin closed the connection before sending anything.
-            return Err(IrqError::DeviceGone);
-        }
-        let lines = parse_line_table(&buf[..n])?;
-        Ok(Self::new(fd, Backend::Socket, path, lines, Vec::new(), 0))
-    }
-
-    fn new(
+    pub(crate) fn new(
         fd: OwnedFd,
         backend: Backend,
         path: &Path,
@@ -335,28 +285,6 @@ impl IrqDevice {
         Ok(self.buf[..n].chunks_exact(EVENT_SIZE).map(decode).collect())
     }
 
-    fn read_socket(&mut self, have_some: bool) -> Result<Vec<RawEvent>, IrqError> {
-        let mut raws = Vec::new();
-        // A packet longer than a record must show up as such, not be cut to 24 bytes.
-        let mut packet = [0u8; EVENT_SIZE + 1];
-        while raws.len() < BATCH {
-            match socket::recv(self.fd.as_raw_fd(), &mut packet, MsgFlags::MSG_DONTWAIT) {
-                Ok(0) if raws.is_empty() && !have_some => return Err(IrqError::DeviceGone),
-                Ok(0) | Err(Errno::EAGAIN) => break,
-                Ok(EVENT_SIZE) => raws.push(decode(&packet[..EVENT_SIZE])),
-                Ok(n) => {
-                    self.stats.short_reads += 1;
-                    return Err(IrqError::ShortRead {
-                        got: n,
-                        record: EVENT_SIZE,
-                    });
-                }
-                Err(e) => return Err(IrqError::sys("recv", e)),
-            }
-        }
-        Ok(raws)
-    }
-
     fn accept(&mut self, raw: RawEvent) -> Result<Event, IrqError> {
         let idx = raw.line as usize;
         if idx >= self.lines.len() {
@@ -434,7 +362,7 @@ impl AsRawFd for IrqDevice {
     }
 }
 
-fn decode(chunk: &[u8]) -> RawEvent {
+pub(crate) fn decode(chunk: &[u8]) -> RawEvent {
     let mut rec = [0u8; EVENT_SIZE];
     rec.copy_from_slice(chunk);
     RawEvent::from_bytes(&rec)
@@ -442,7 +370,10 @@ fn decode(chunk: &[u8]) -> RawEvent {
 
 /// poll(2) for input; readable, hang-up and error all count as "ready" so that the next read
 /// reports what happened.
-fn poll_readable(fd: BorrowedFd<'_>, timeout: Option<Duration>) -> Result<bool, IrqError> {
+pub(crate) fn poll_readable(
+    fd: BorrowedFd<'_>,
+    timeout: Option<Duration>,
+) -> Result<bool, IrqError> {
     let timeout = match timeout {
         None => PollTimeout::NONE,
         // Round up so a short positive timeout does not become a busy poll(0).
@@ -460,107 +391,5 @@ fn poll_readable(fd: BorrowedFd<'_>, timeout: Option<Duration>) -> Result<bool, 
             Err(Errno::EINTR) => continue,
             Err(e) => return Err(IrqError::sys("poll", e)),
         }
-    }
-}
-
-/// Parse the twin's first packet: N whole `struct uvdar_irq_line_info`, line i at index i.
-pub fn parse_line_table(packet: &[u8]) -> Result<Vec<Line>, IrqError> {
-    let bad = |reason: String| IrqError::BadLineTable { reason };
-    if packet.is_empty() || packet.len() % LINE_INFO_SIZE != 0 {
-        return Err(bad(format!(
-            "{} bytes is not a non-zero multiple of {LINE_INFO_SIZE}",
-            packet.len()
-        )));
-    }
-    let n = packet.len() / LINE_INFO_SIZE;
-    if n > abi::MAX_LINES {
-        return Err(bad(format!(
-            "{n} lines, at most {} allowed",
-            abi::MAX_LINES
-        )));
-    }
-    let mut lines = Vec::with_capacity(n);
-    for (i, chunk) in packet.chunks_exact(LINE_INFO_SIZE).enumerate() {
-        let mut rec = [0u8; LINE_INFO_SIZE];
-        rec.copy_from_slice(chunk);
-        let index = u32::try_from(i).unwrap_or(u32::MAX);
-        lines.push(Line::from_raw(&RawLineInfo::from_bytes(&rec), index)?);
-    }
-    Ok(lines)
-}
-
-impl Line {
-    fn from_raw(raw: &RawLineInfo, index: u32) -> Result<Self, IrqError> {
-        let bad = |reason: String| IrqError::BadLineTable { reason };
-        if raw.line != index {
-            return Err(bad(format!("entry {index} describes line {}", raw.line)));
-        }
-        let name = abi::decode_name(&raw.name)
-            .ok_or_else(|| bad(format!("line {index} has no NUL-terminated UTF-8 name")))?;
-        let trigger = match raw.trigger {
-            abi::TRIGGER_EDGE => Trigger::Edge,
-            abi::TRIGGER_LEVEL => Trigger::Level,
-            t => return Err(bad(format!("line {index} has unknown trigger type {t}"))),
-        };
-        Ok(Self {
-            index,
-            name: name.to_owned(),
-            trigger,
-            enabled: raw.enabled != 0,
-            masked: raw.masked != 0,
-        })
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::endpoint::encode_line_table;
-
-    fn entry(line: u32, trigger: u32, name: &str) -> Vec<u8> {
-        RawLineInfo {
-            line,
-            trigger,
-            enabled: 1,
-            masked: 0,
-            name: abi::encode_name(name).unwrap(),
-        }
-        .to_bytes()
-        .to_vec()
-    }
-
-    #[test]
-    fn a_line_table_round_trips() {
-        let bytes =
-            encode_line_table(&[("frame", Trigger::Level), ("dma0", Trigger::Edge)]).unwrap();
-        let lines = parse_line_table(&bytes).unwrap();
-        assert_eq!(lines.len(), 2);
-        assert_eq!(
-            (lines[0].name.as_str(), lines[0].trigger),
-            ("frame", Trigger::Level)
-        );
-        assert_eq!(
-            (lines[1].index, lines[1].enabled, lines[1].masked),
-            (1, true, false)
-        );
-    }
-
-    #[test]
-    fn malformed_line_tables_are_refused_with_the_reason() {
-        let reason = |bytes: &[u8]| match parse_line_table(bytes) {
-            Err(IrqError::BadLineTable { reason }) => reason,
-            other => panic!("expected BadLineTable, got {other:?}"),
-        };
-        assert!(reason(&[]).contains("0 bytes"));
-        assert!(reason(&[0; 33]).contains("33 bytes"));
-        assert!(reason(&entry(1, abi::TRIGGER_EDGE, "frame")).contains("entry 0 describes line 1"));
-        assert!(reason(&entry(0, 7, "frame")).contains("unknown trigger type 7"));
-        let mut no_nul = entry(0, abi::TRIGGER_EDGE, "x");
-        no_nul[16..32].fill(b'a');
-        assert!(reason(&no_nul).contains("no NUL-terminated"));
-        let many: Vec<u8> = (0..33)
-            .flat_map(|i| entry(i, abi::TRIGGER_EDGE, "l"))
-            .collect();
-        assert!(reason(&many).contains("33 lines"));
     }
 }

@@ -31,8 +31,10 @@ mod device;
 pub mod endpoint;
 mod error;
 pub mod sys;
+mod twin;
 mod types;
 
-pub use device::{parse_line_table, IrqDevice, LINE_TABLE_TIMEOUT};
+pub use device::{IrqDevice, LINE_TABLE_TIMEOUT};
 pub use error::IrqError;
+pub use twin::parse_line_table;
 pub use types::{Counters, Event, Line, ReaderStats, Trigger, Window};

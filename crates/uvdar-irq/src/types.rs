@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! Typed views of the ABI records.
 
-use crate::abi::{self, RawEvent, RawWindowInfo};
+use crate::abi::{self, RawEvent, RawLineInfo, RawWindowInfo};
+use crate::error::IrqError;
 
 /// How a line is triggered, from its device-tree interrupt specifier.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -25,6 +26,30 @@ pub struct Line {
     pub enabled: bool,
     /// A level line that fired and waits to be re-armed.
     pub masked: bool,
+}
+
+impl Line {
+    /// Check and convert one line-table entry, expected to describe line `index`.
+    pub(crate) fn from_raw(raw: &RawLineInfo, index: u32) -> Result<Self, IrqError> {
+        let bad = |reason: String| IrqError::BadLineTable { reason };
+        if raw.line != index {
+            return Err(bad(format!("entry {index} describes line {}", raw.line)));
+        }
+        let name = abi::decode_name(&raw.name)
+            .ok_or_else(|| bad(format!("line {index} has no NUL-terminated UTF-8 name")))?;
+        let trigger = match raw.trigger {
+            abi::TRIGGER_EDGE => Trigger::Edge,
+            abi::TRIGGER_LEVEL => Trigger::Level,
+            t => return Err(bad(format!("line {index} has unknown trigger type {t}"))),
+        };
+        Ok(Self {
+            index,
+            name: name.to_owned(),
+            trigger,
+            enabled: raw.enabled != 0,
+            masked: raw.masked != 0,
+        })
+    }
 }
 
 /// One register window that can be mapped through the char device.
