@@ -83,6 +83,34 @@ reject_frag() {
 reject_frag "misspelt option" "FAIL: CONFIG_DMA_CMAX=y" 's/^CONFIG_DMA_CMA=y/CONFIG_DMA_CMAX=y/'
 reject_frag "option whose dependency is off" "FAIL: CONFIG_DMA_CMA=y" 's/^CONFIG_CMA=y/# CONFIG_CMA is not set/'
 
+# post-build.sh: passes on a target tree with everything, fails when a module is missing.
+fake=$work/target
+for f in lib/modules/6.1.194/updates/uvdar_irq.ko lib/modules/6.1.194/updates/u-dma-buf.ko \
+	usr/bin/uvdar-hps etc/uvdar/uvdar.toml usr/lib/systemd/system/uvdar-hps.service \
+	usr/lib/sysusers.d/uvdar-hps.conf usr/lib/tmpfiles.d/uvdar-hps.conf; do
+	mkdir -p "$fake/$(dirname "$f")" && : >"$fake/$f"
+done
+cp -r "$board/rootfs-overlay/." "$fake/"
+expect "post-build.sh accepts a complete target tree" "$board/post-build.sh" "$fake"
+rm "$fake/lib/modules/6.1.194/updates/uvdar_irq.ko"
+no_module() { ! "$board/post-build.sh" "$fake" 2>"$work/pb.err" && grep -q 'uvdar_irq.ko missing' "$work/pb.err"; }
+expect "post-build.sh rejects a target tree without uvdar_irq.ko" no_module
+
+# post-image.sh: refuses to make a card without a bitstream; with one it installs it and runs
+# Buildroot's genimage.sh (a stand-in here that records its arguments).
+bin=$work/images
+mkdir -p "$bin" "$work/br/support/scripts"
+printf '#!/bin/sh\necho "$@" >"%s/genimage.args"\n' "$work" >"$work/br/support/scripts/genimage.sh"
+chmod +x "$work/br/support/scripts/genimage.sh"
+no_rbf() { (cd "$work/br" && ! BINARIES_DIR=$bin "$board/post-image.sh" 2>"$work/pi.err") && grep -q 'no FPGA bitstream' "$work/pi.err"; }
+expect "post-image.sh refuses to build without a bitstream" no_rbf
+with_rbf() {
+	printf 'rbf' >"$work/my.rbf"
+	(cd "$work/br" && BINARIES_DIR=$bin UVDAR_RBF=$work/my.rbf "$board/post-image.sh") &&
+		cmp -s "$work/my.rbf" "$bin/uvdar.rbf" && grep -q -- "-c $board/genimage.cfg" "$work/genimage.args"
+}
+expect "post-image.sh installs UVDAR_RBF and runs genimage.sh with our config" with_rbf
+
 # boot.cmd as U-Boot will get it: mkimage wraps it; the header must say "script".
 expect "mkimage compiles boot.cmd" \
 	mkimage -A arm -O linux -T script -C none -n uvdar -d "$board/boot.cmd" "$work/boot.scr"

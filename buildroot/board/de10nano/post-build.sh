@@ -25,5 +25,6 @@ need usr/lib/systemd/system uvdar-hps.service
 need usr/lib/sysusers.d uvdar-hps.conf
 need usr/lib/tmpfiles.d uvdar-hps.conf
 need etc/modules-load.d uvdar.conf
+need etc/udev/rules.d 60-uvdar.rules
 
 exit "$fail"
