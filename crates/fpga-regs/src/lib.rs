@@ -33,6 +33,7 @@ pub mod map;
 pub mod mmio;
 pub mod postprocess;
 pub mod regmap;
+mod sungrid;
 #[cfg(any(test, feature = "testing"))]
 pub mod testing;
 pub mod values;

@@ -204,6 +204,7 @@ pub struct PostProcessor {
     sun_raw: Vec<Point>,
     clusters: Vec<(Sums, Point)>,
     sun_clusters: Vec<Sums>,
+    grid: crate::sungrid::SunGrid,
 }
 
 impl PostProcessor {
@@ -222,6 +223,7 @@ impl PostProcessor {
             sun_raw: Vec::new(),
             clusters: Vec::new(),
             sun_clusters: Vec::new(),
+            grid: crate::sungrid::SunGrid::default(),
         })
     }
 
@@ -246,13 +248,23 @@ impl PostProcessor {
         self.sun_points(&mut out.sun_points);
         self.merge(&mut out.stats);
         let c = self.config;
+        let filter = c.sun_distance > 0 && !out.sun_points.is_empty();
+        // The grid pays off only for many comparisons; both paths are exact.
+        let use_grid = filter && out.sun_points.len() * self.clusters.len() > 4096;
+        if use_grid {
+            self.grid
+                .build(&out.sun_points, c.sun_distance, c.width, c.height);
+        }
         for &(_, pos) in &self.clusters {
-            if c.sun_distance > 0
-                && out
-                    .sun_points
-                    .iter()
-                    .any(|&s| pos.closer_than(s, c.sun_distance))
-            {
+            let near_sun = filter
+                && if use_grid {
+                    self.grid.any_closer(pos, c.sun_distance)
+                } else {
+                    out.sun_points
+                        .iter()
+                        .any(|&s| pos.closer_than(s, c.sun_distance))
+                };
+            if near_sun {
                 out.stats.sun_filtered += 1;
             } else if out.markers.len() < c.max_markers {
                 out.markers.push(pos);
@@ -465,6 +477,36 @@ mod tests {
         // (60,10) is 21 px from the sun point (39,10), and 21 < 25: removed.
         assert_eq!(out.markers, vec![p(300, 300)]);
         assert_eq!(out.stats.sun_filtered, 1);
+    }
+
+    #[test]
+    fn grid_path_of_the_sun_filter_equals_brute_force() {
+        // 200 markers x 300 sun words is far above the grid threshold.
+        let mut seed = 12345u32;
+        let mut next = |n: u32| {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            u16::try_from((seed >> 8) % n).unwrap()
+        };
+        let markers: Vec<Point> = (0..200).map(|_| p(next(752), next(480))).collect();
+        let sun: Vec<Point> = (0..300).map(|_| p(next(300), next(200))).collect();
+        let mut words: Vec<u32> = markers.iter().map(|q| m(q.x, q.y)).collect();
+        words.extend(sun.iter().map(|q| s(q.x, q.y)));
+        let cfg = PostConfig {
+            merge_distance: 0,
+            max_markers: usize::MAX,
+            max_clusters: usize::MAX,
+            ..PostConfig::default()
+        };
+        let out = run(cfg, &words);
+        let want: Vec<Point> = markers
+            .into_iter()
+            .filter(|q| !sun.iter().any(|&z| q.closer_than(z, 8)))
+            .collect();
+        assert!(
+            out.stats.sun_filtered > 10,
+            "the scene must exercise the filter"
+        );
+        assert_eq!(out.markers, want);
     }
 
     #[test]
