@@ -35,6 +35,8 @@ pub enum Command {
     Detect(commands::detect::DetectArgs),
     /// DMA-330 microcode tools: assemble and disassemble.
     Dma(commands::dma::DmaArgs),
+    /// Offline review of MCAP recordings: info, export, sheet, rerun, recover.
+    Review(commands::review::ReviewArgs),
 }
 
 /// Parse the command line, run the subcommand and map its result to an exit code.
@@ -52,6 +54,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Ht4d(a) => commands::ht4d::run(a),
         Command::Detect(a) => commands::detect::run(a),
         Command::Dma(a) => commands::dma::run(a),
+        Command::Review(a) => commands::review::run(a),
     }
 }
 

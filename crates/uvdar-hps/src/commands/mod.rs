@@ -4,3 +4,4 @@
 pub mod detect;
 pub mod dma;
 pub mod ht4d;
+pub mod review;
