@@ -32,6 +32,7 @@ pub mod fpga;
 pub mod map;
 pub mod mmio;
 pub mod postprocess;
+mod regdef;
 pub mod regmap;
 mod sungrid;
 #[cfg(any(test, feature = "testing"))]
