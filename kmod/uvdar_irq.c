@@ -564,6 +564,7 @@ static int uvdar_irq_probe_line(struct platform_device *pdev,
 	struct device *dev = &pdev->dev;
 	struct uvdar_irq_line *line = &udev->lines[index];
 	const char *name, *irq_name;
+	u32 i;
 	int ret;
 
 	ret = of_property_read_string_index(dev->of_node, "interrupt-names",
@@ -572,6 +573,10 @@ static int uvdar_irq_probe_line(struct platform_device *pdev,
 		return dev_err_probe(dev, ret, "interrupt %u has no name\n", index);
 	if (strscpy(line->name, name, sizeof(line->name)) < 0)
 		return dev_err_probe(dev, -EINVAL, "interrupt name %s too long\n", name);
+	/* User space finds lines by name, so a name must not repeat. */
+	for (i = 0; i < index; i++)
+		if (!strcmp(udev->lines[i].name, line->name))
+			return dev_err_probe(dev, -EINVAL, "interrupt name %s repeated\n", name);
 
 	ret = platform_get_irq(pdev, index);
 	if (ret < 0)
@@ -616,6 +621,10 @@ static int uvdar_irq_probe(struct platform_device *pdev)
 	if (count == 0 || count > UVDAR_IRQ_MAX_LINES)
 		return dev_err_probe(dev, -EINVAL, "needs 1 to %d interrupts, has %d\n",
 				     UVDAR_IRQ_MAX_LINES, count);
+	ret = of_property_count_strings(dev->of_node, "interrupt-names");
+	if (ret != count)
+		return dev_err_probe(dev, -EINVAL, "%d interrupts but %d interrupt-names\n",
+				     count, ret);
 
 	udev = kzalloc(struct_size(udev, lines, count), GFP_KERNEL);
 	if (!udev)

@@ -46,6 +46,10 @@ t "/dev/uvdar-irq and /dev/uvdar-edge exist" test -c /dev/uvdar-irq -a -c /dev/u
 t "two devices bound, the node without interrupts is not" [ "$(bound)" -eq 2 ]
 t "probe of the node without interrupts failed with a clear message" \
 	sh -c "dmesg | grep -q 'uvdar-bad: .*needs 1 to 32 interrupts, has 0'"
+t "probe with fewer interrupt-names than interrupts failed" \
+	sh -c "dmesg | grep -q 'uvdar-badnames: .*2 interrupts but 1 interrupt-names'"
+t "probe with a repeated interrupt name failed" \
+	sh -c "dmesg | grep -q 'uvdar-dupnames: .*interrupt name same repeated'"
 t "/proc/interrupts lists the named lines" grep -q 'uvdar-frame' /proc/interrupts
 
 # --- ABI, delivery, level and edge semantics, readers, read() rules
@@ -62,6 +66,8 @@ uvt_run storm /dev/uvdar-edge "$INTID_EDGE" 100000
 uvt_run mmap /dev/uvdar-irq
 
 # --- the project's Rust IrqDevice (static armv7) against the real module
+# First a frame interrupt nobody reads: the level line stays masked until a client re-arms it.
+uvt "$GICD" inject - "$INTID_FRAME" 1 100 /nonexistent > /dev/null
 for spec in "/dev/uvdar-irq frame $INTID_FRAME" "/dev/uvdar-edge edge $INTID_EDGE"; do
 	# shellcheck disable=SC2086 # split "DEV LINE INTID" on purpose
 	set -- $spec
@@ -74,6 +80,8 @@ for spec in "/dev/uvdar-irq frame $INTID_FRAME" "/dev/uvdar-edge edge $INTID_EDG
 	wait $inj
 	cat /tmp/irqwait.out /tmp/inject.out
 	t "Rust irqwait: 10 events on $2, gapless seqnos, monotonic stamps" [ $rc -eq 0 ]
+	[ "$2" = frame ] && t "Rust IrqDevice::rearm_masked re-armed the line masked with no reader" \
+		grep -q 're-armed 1 masked lines' /tmp/irqwait.out
 done
 
 # --- host-driven interrupts: PL061 line 3 pulsed over QMP

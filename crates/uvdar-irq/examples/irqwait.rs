@@ -28,11 +28,9 @@ fn run(dev_path: &str, line_name: &str, count: u64, timeout: Duration) -> Result
         );
     }
     let line = dev.line(line_name).map_err(|e| e.to_string())?.index;
-    // A level line that fired while nobody listened is still masked; re-arming an armed line
-    // does nothing, so a client always enables its lines after opening.
-    if !dev.is_twin() {
-        dev.enable(line).map_err(|e| format!("enable: {e}"))?;
-    }
+    // A level line that fired while nobody listened is still masked: re-arm after opening.
+    let rearmed = dev.rearm_masked().map_err(|e| format!("re-arm: {e}"))?;
+    println!("irqwait: re-armed {rearmed} masked lines");
     println!("irqwait: READY waiting for {count} events on {line_name}");
     let deadline = Instant::now() + timeout;
     let (mut seen, mut prev_seq, mut prev_ts) = (0u64, None::<u32>, 0u64);

@@ -215,6 +215,31 @@ impl IrqDevice {
         }
     }
 
+    /// Re-arm every level line that is masked, returning how many were.
+    ///
+    /// A level line that fired while nobody had the device open stays masked (no reader saw its
+    /// record, so nobody re-armed it); call this once after opening and after servicing the
+    /// FPGA sources. Lines another opener disabled stay disabled. The twin never masks: `Ok(0)`.
+    pub fn rearm_masked(&mut self) -> Result<usize, IrqError> {
+        if self.backend == Backend::Socket {
+            return Ok(0);
+        }
+        let mut n = 0;
+        for index in 0..self.lines.len() {
+            let line = u32::try_from(index).unwrap_or(u32::MAX);
+            let info = self.line_info(line)?;
+            if info.masked {
+                self.enable(line)?;
+                n += 1;
+            }
+            self.lines[index] = Line {
+                masked: false,
+                ..info
+            };
+        }
+        Ok(n)
+    }
+
     /// The current state of line `line`, asked afresh (the socket returns the table from open).
     pub fn line_info(&self, line: u32) -> Result<Line, IrqError> {
         self.check_line(line)?;

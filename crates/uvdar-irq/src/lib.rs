@@ -11,8 +11,8 @@
 //! use std::time::Duration;
 //! let mut dev = uvdar_irq::IrqDevice::open("/dev/uvdar-irq")?;
 //! let frame = dev.line("frame")?.index;
-//! // A level line that fired while nobody listened is still masked: arm it after opening.
-//! dev.enable(frame)?;
+//! // A level line that fired while nobody listened is still masked: re-arm after opening.
+//! dev.rearm_masked()?;
 //! while let Some(ev) = dev.next_event(Some(Duration::from_secs(1)))? {
 //!     if ev.line == frame && ev.masked {
 //!         // service the FPGA source, then re-arm the level line
