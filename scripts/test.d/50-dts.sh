@@ -3,7 +3,7 @@
 #
 # Device tree: build every blob with dtc's warnings as errors, check what the blobs say
 # (interrupt lines, windows, the DMA pool, pdma off, bridges on), run dt-schema, and prove the
-# checks can fail by feeding them broken variants. About 10 s; needs scripts/setup.d/30 and 35.
+# checks can fail by feeding them broken variants. About 35 s; needs scripts/setup.d/30 and 35.
 set -uo pipefail
 
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
@@ -105,8 +105,32 @@ validate_board() {
 }
 mutate socfpga/socfpga_cyclone5_uvdar.dtsi 's/sync-mode = <1>/sync-mode = <7>/'
 reject "dt-validate catches a bad u-dma-buf property" "udmabuf-uvdar.*sync-mode" validate_board
+mutate socfpga/socfpga_cyclone5_uvdar.dtsi 's/reg-names = "fpga", "dmac", "bram"/reg-names = "fpga", "dmac", "ram"/'
+reject "dt-validate catches a window name the binding does not know" "uvdar-irq@ff200000.*reg-names" validate_board
+mutate socfpga/socfpga_cyclone5_uvdar.dtsi 's/"frame", "detections"/"frame", "Detections"/'
+reject "dt-validate catches a malformed line name" "uvdar-irq@ff200000.*interrupt-names" validate_board
+# One name per interrupt and per window: dt-schema cannot compare two properties' lengths and
+# uvdar_irq's probe would fail on the board, so count them here, in every blob.
+names_match() { # names_match BLOB NODE
+	local n_irq n_names n_reg n_rnames cells
+	cells=$(fdtget "$1" / '#address-cells')
+	n_irq=$(($(fdtget "$1" "$2" interrupts | wc -w) / 3))
+	n_names=$(fdtget "$1" "$2" interrupt-names | wc -w)
+	n_reg=$(($(fdtget "$1" "$2" reg | wc -w) / (2 * cells)))
+	n_rnames=$(fdtget "$1" "$2" reg-names | wc -w)
+	[[ $n_irq -eq $n_names && $n_reg -eq $n_rnames ]] || {
+		echo "$2: $n_irq interrupts / $n_names names, $n_reg windows / $n_rnames names"; return 1; }
+}
+for pair in "$B:$U" "$out/qemu-virt-uvdar.dtb:/uvdar-irq@5c000000" \
+	"$out/qemu-vexpress-a9-uvdar.dtb:/uvdar-irq@7c000000" "$out/qemu-zynq-a9-uvdar.dtb:/uvdar-irq@1c000000"; do
+	expect "$(basename "${pair%%:*}"): one name per interrupt and per window" names_match "${pair%%:*}" "${pair#*:}"
+done
 mutate socfpga/socfpga_cyclone5_uvdar.dtsi 's/"dma4", "dma5", "dma6", "dma7"/"dma4", "dma5", "dma6"/'
-reject "dt-validate catches interrupt-names not matching interrupts" "uvdar-irq@ff200000.*interrupt" validate_board
+count_mutant() {
+	make -s -C "$scratch" UVDAR_LAB="$lab" O="$scratch/out" "$scratch/out/socfpga_cyclone5_de10nano_uvdar.dtb" &&
+		names_match "$scratch/out/socfpga_cyclone5_de10nano_uvdar.dtb" $U
+}
+reject "the count check catches a missing interrupt name" "11 interrupts / 10 names" count_mutant
 mutate socfpga/socfpga_cyclone5_uvdar.dtsi 's/compatible = "uvdar,uvdar-irq"/compatible = "uvdar,uvdar-irqx"/'
 reject "dt-validate fails a node no binding matches" "no binding matched.*uvdar,uvdar-irqx" validate_board
 rm -rf "$scratch"
