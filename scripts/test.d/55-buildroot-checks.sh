@@ -111,6 +111,22 @@ with_rbf() {
 }
 expect "post-image.sh installs UVDAR_RBF and runs genimage.sh with our config" with_rbf
 
+# The overlay's mount unit: systemd-analyze verify must accept it without a word (it also checks
+# that the unit name matches Where=); a misspelt key must be reported.
+verify_mount() { # verify_mount FILE
+	local d=$work/units out
+	rm -rf "$d" && mkdir -p "$d" && cp "$1" "$d/var-lib-uvdar.mount"
+	if ! out=$(cd "$d" && systemd-analyze verify --man=no ./var-lib-uvdar.mount 2>&1) || [[ -n $out ]]; then
+		echo "$out"
+		return 1
+	fi
+}
+mount_unit=$board/rootfs-overlay/etc/systemd/system/var-lib-uvdar.mount
+expect "systemd-analyze verify var-lib-uvdar.mount" verify_mount "$mount_unit"
+sed 's/^Where=/Wher=/' "$mount_unit" >"$work/bad.mount"
+bad_mount() { ! verify_mount "$work/bad.mount" >"$work/vm.out" 2>&1 && grep -q "Unknown key 'Wher'" "$work/vm.out"; }
+expect "systemd-analyze verify reports a misspelt key in the mount unit" bad_mount
+
 # boot.cmd as U-Boot will get it: mkimage wraps it; the header must say "script".
 expect "mkimage compiles boot.cmd" \
 	mkimage -A arm -O linux -T script -C none -n uvdar -d "$board/boot.cmd" "$work/boot.scr"
