@@ -38,11 +38,46 @@ pub enum BusOp {
     },
 }
 
-#[derive(Debug)]
 struct FakeState {
     regs: Vec<u32>,
     access: Vec<Access>,
     log: Vec<BusOp>,
+    hooks: Vec<(usize, WriteHook)>,
+}
+
+/// A model of what the hardware does when software writes a register: called with the value
+/// written and the register file (after the write took effect).
+pub type WriteHook = Box<dyn FnMut(u32, &mut FakeRegs<'_>) + Send>;
+
+/// The register file as a write hook sees it: plain access by byte offset, no side effects.
+#[derive(Debug)]
+pub struct FakeRegs<'a> {
+    regs: &'a mut [u32],
+}
+
+impl FakeRegs<'_> {
+    /// The register at `offset`.
+    pub fn get(&self, offset: usize) -> u32 {
+        self.regs[offset / 4]
+    }
+    /// Set the register at `offset`.
+    pub fn set(&mut self, offset: usize, value: u32) {
+        self.regs[offset / 4] = value;
+    }
+    /// Latch interrupt events in IRQ_EDGE.
+    pub fn latch_irq(&mut self, events: IrqSet) {
+        self.regs[regmap::IRQ_EDGE.offset / 4] |= events.bits();
+    }
+}
+
+impl std::fmt::Debug for FakeState {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FakeState")
+            .field("regs", &self.regs)
+            .field("log", &self.log.len())
+            .field("hooks", &self.hooks.iter().map(|h| h.0).collect::<Vec<_>>())
+            .finish()
+    }
 }
 
 /// A register file with the UVDAR block's side effects.
@@ -59,6 +94,7 @@ impl FakeBus {
             regs: vec![0; words],
             access: vec![Access::ReadWrite; words],
             log: Vec::new(),
+            hooks: Vec::new(),
         };
         Self {
             state: Mutex::new(state),
@@ -108,6 +144,16 @@ impl FakeBus {
     /// Whether any interrupt line is asserted (IRQ_EDGE & IRQ_MASK != 0).
     pub fn irq_asserted(&self) -> bool {
         self.peek(regmap::IRQ_STATUS.offset) != 0
+    }
+
+    /// Model the hardware's reaction to writes at `offset` (e.g. a doorbell register that
+    /// starts work and raises an interrupt). Hooks run in the order they were added.
+    pub fn on_write(
+        &self,
+        offset: usize,
+        hook: impl FnMut(u32, &mut FakeRegs<'_>) + Send + 'static,
+    ) {
+        self.lock().hooks.push((offset, Box::new(hook)));
     }
 
     /// Every access so far, in order.
@@ -160,6 +206,10 @@ impl RegisterBus for FakeBus {
                 Access::ReadOnly | Access::ReadToClear => {}
             }
             s.log.push(BusOp::Write { offset, value });
+            let FakeState { regs, hooks, .. } = &mut *s;
+            for (_, hook) in hooks.iter_mut().filter(|h| h.0 == offset) {
+                hook(value, &mut FakeRegs { regs });
+            }
         }
         self.update_irq_status();
         Ok(())
@@ -271,6 +321,25 @@ mod tests {
             "RO ignores writes"
         );
         assert!(fpga.check_design().is_ok());
+    }
+
+    #[test]
+    fn write_hooks_model_a_doorbell() {
+        let bus = FakeBus::uvdar();
+        // Replay: writing REPLAY_FRAME "consumes" the frame at once and raises REPLAY.
+        bus.on_write(regmap::REPLAY_FRAME.offset, |n, regs| {
+            regs.set(regmap::REPLAY_DONE.offset, n);
+            regs.latch_irq(IrqSet::REPLAY);
+        });
+        let fpga = Fpga::new(&bus).unwrap();
+        fpga.set_irq_mask(IrqSet::REPLAY).unwrap();
+        fpga.submit_replay_frame(7).unwrap();
+        assert_eq!(fpga.replay_done().unwrap(), 7);
+        assert!(bus.irq_asserted());
+        fpga.ack_irq(IrqSet::REPLAY).unwrap();
+        assert!(!bus.irq_asserted());
+        fpga.set_scratch(1).unwrap(); // other offsets do not run the hook
+        assert_eq!(fpga.irq_pending().unwrap(), IrqSet::NONE);
     }
 
     #[test]
