@@ -99,6 +99,13 @@ fn rerun_reproduces_the_reference_results() {
         (FRAMES as u64, FRAMES as u64)
     );
     let output = Recording::from_bytes(Path::new("out.mcap"), out.into_inner()).expect("out");
+    let kept = cfg_dir.path().join("rerun.mcap");
+    std::fs::write(&kept, output.bytes()).expect("write");
+    common::keep(
+        &kept,
+        "rerun_s02",
+        serde_json::json!({"frames": FRAMES, "first_frame": 0, "blinkers_every_frame": true}),
+    );
     let mut k = 0;
     let mut matched = 0;
     output
