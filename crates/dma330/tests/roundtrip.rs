@@ -148,3 +148,49 @@ proptest! {
         prop_assert_eq!((ch.sar, ch.dar), (src + len, dst + len));
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    #[test]
+    fn random_programs_never_panic_the_interpreter(
+        code in prop::collection::vec(any::<u8>(), 1..96),
+        ccr in any::<u32>(),
+    ) {
+        const BASE: u32 = 0x3000_0000;
+        let mut mem = VecMemory::new(BASE, 0x1000);
+        // Give loads and stores a valid CCR and addresses half of the time.
+        let mut prog = Insn::Mov { reg: MovReg::Ccr, imm: ccr & 0x7fff_ffff }.to_bytes().unwrap();
+        prog.extend(Insn::Mov { reg: MovReg::Sar, imm: BASE + 0x800 }.to_bytes().unwrap());
+        prog.extend(Insn::Mov { reg: MovReg::Dar, imm: BASE + 0xc00 }.to_bytes().unwrap());
+        prog.extend(&code);
+        mem.write(BASE, &prog).unwrap();
+        let cfg = Config { step_limit: 5_000, ..Config::cyclone_v() };
+        let (ch, stop, _) = interp::run_program(BASE, &cfg, &mut mem);
+        match stop {
+            Stop::Faulted { fault, pc } => prop_assert!(fault != 0 && pc == ch.pc),
+            Stop::Stopped | Stop::WaitingEvent(_) | Stop::WaitingPeriph(_) => {}
+        }
+    }
+
+    #[test]
+    fn random_register_writes_never_panic_the_model(
+        writes in prop::collection::vec((0usize..1024, any::<u32>()), 0..40),
+    ) {
+        use dma330::sim::Dmac;
+        use fpga_regs::RegisterBus;
+        const BASE: u32 = 0x3000_0000;
+        let mut mem = VecMemory::new(BASE, 0x1000);
+        mem.write(BASE, &[0x18, 0x34, 0x08, 0x00]).unwrap();
+        let d = Dmac::new(mem, Config { step_limit: 5_000, ..Config::cyclone_v() });
+        for (word, value) in writes {
+            let off = word * 4;
+            // Point debug commands at the program now and then.
+            let value = if off == dma330::regs::DBGINST1 { BASE + (value & 3) } else { value };
+            d.write32(off, value).unwrap();
+            for r in (0..1024).step_by(97) {
+                d.read32(r * 4).unwrap();
+            }
+        }
+    }
+}

@@ -55,7 +55,7 @@ impl VecMemory {
             _ => Err(MemoryError::Unmapped { addr, len }),
         }
     }
-    /// The bytes at `addr..addr + len` (panics outside; for tests and the twin's inspection).
+    /// The bytes at `addr..addr + len` (empty if that is not all inside the memory).
     pub fn slice(&self, addr: u32, len: usize) -> &[u8] {
         &self.bytes[self.range(addr, len).unwrap_or(0..0)]
     }
