@@ -11,6 +11,9 @@ use std::path::Path;
 
 use fpga_regs::{BusError, RegisterBus};
 
+use crate::error::IsaError;
+use crate::isa::Periph;
+
 /// Physical base of the secure register frame (what this crate drives).
 pub const SECURE_FRAME: u32 = 0xffe0_1000;
 /// Physical base of the non-secure register frame.
@@ -36,6 +39,26 @@ pub const GIC_DMA_IRQ0: u32 = 136;
 pub const GIC_DMA_ABORT: u32 = 144;
 /// Peripheral request numbers wired to the FPGA (4..7 only while sysmgr chansel selects FPGA).
 pub const FPGA_REQUEST_LINES: std::ops::Range<u8> = 0..8;
+
+/// The peripheral request number of FPGA DMA request line `line` (0..=7).
+pub fn fpga_request_line(line: u8) -> Result<Periph, IsaError> {
+    if !FPGA_REQUEST_LINES.contains(&line) {
+        return Err(IsaError::OutOfRange {
+            what: "fpga request line",
+            value: line.into(),
+            max: 7,
+        });
+    }
+    Periph::new(line.into())
+}
+
+/// The system manager `dmagrp.ctrl` value: `can_lines` bit k (k = 0..=3) gives request line
+/// 4 + k to CAN instead of the FPGA, `manager_non_secure` makes the manager thread
+/// non-secure, `irq_non_secure` bit n makes event/IRQ n non-secure. All zero (the reset value)
+/// is what this crate expects: FPGA lines, everything secure.
+pub fn sysmgr_dma_ctrl(can_lines: u8, manager_non_secure: bool, irq_non_secure: u8) -> u32 {
+    u32::from(can_lines & 0xf) | u32::from(manager_non_secure) << 4 | u32::from(irq_non_secure) << 5
+}
 
 /// Take the DMAC out of reset (clear `permodrst` bit 28) through a reset-manager window.
 /// Security settings in the system manager must be written before this.
@@ -93,6 +116,17 @@ mod tests {
         assert_eq!(r.read32(PERMODRST).unwrap(), !(1 << 28));
         release_fpga_request_resets(&r, 0b0000_0101).unwrap();
         assert_eq!(r.read32(PER2MODRST).unwrap(), !0b101);
+    }
+
+    #[test]
+    fn request_lines_and_sysmgr_value() {
+        assert_eq!(fpga_request_line(7).unwrap().get(), 7);
+        assert!(fpga_request_line(8).is_err());
+        assert_eq!(sysmgr_dma_ctrl(0, false, 0), 0);
+        assert_eq!(
+            sysmgr_dma_ctrl(0b1000, true, 0xff),
+            0b1000 | 1 << 4 | 0xff << 5
+        );
     }
 
     #[test]

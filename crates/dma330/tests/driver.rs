@@ -369,3 +369,14 @@ fn range_checks() {
         })
     ));
 }
+
+#[test]
+fn write_program_uses_aligned_words() {
+    let ram = Ram(vec![0xffff_ffff; 1024].into());
+    dma330::driver::write_program(&ram, 8, &[0xbc, 1, 2, 3, 4, 5, 0x00]).unwrap();
+    assert_eq!(ram.read32(4).unwrap(), 0xffff_ffff);
+    assert_eq!(ram.read32(8).unwrap(), 0x0302_01bc);
+    assert_eq!(ram.read32(12).unwrap(), 0x0000_0504);
+    assert_eq!(ram.read32(16).unwrap(), 0xffff_ffff);
+    assert!(dma330::driver::write_program(&ram, 0xffc, &[0; 8]).is_err());
+}

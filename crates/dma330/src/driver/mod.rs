@@ -13,7 +13,7 @@
 
 use std::time::{Duration, Instant};
 
-use fpga_regs::RegisterBus;
+use fpga_regs::{BusError, RegisterBus};
 
 mod error;
 mod wait;
@@ -337,6 +337,20 @@ impl<B: RegisterBus> Driver<B> {
         self.check_event(event)?;
         self.debug(regs::dbginst0_manager(0x34, (event.get() as u8) << 3), 0)
     }
+}
+
+/// Write a program into DMA memory (e.g. the u-dma-buf window) at byte `offset` with aligned
+/// 32-bit stores, padding the last word with zero bytes (`DMAEND`, never reached).
+///
+/// Word stores because uncached (`O_SYNC`) mappings are strongly ordered or device memory,
+/// where byte-wise or unaligned copies are slow or fault (`qemu-lab.md` §5).
+pub fn write_program(window: &dyn RegisterBus, offset: usize, code: &[u8]) -> Result<(), BusError> {
+    for (i, chunk) in code.chunks(4).enumerate() {
+        let mut word = [0u8; 4];
+        word[..chunk.len()].copy_from_slice(chunk);
+        window.write32(offset + 4 * i, u32::from_le_bytes(word))?;
+    }
+    Ok(())
 }
 
 /// True if a fault value names an AXI error (the buffers' physical addresses are wrong).
