@@ -82,7 +82,7 @@ pub struct Side {
     pub burst_len: u8,
     /// AXI protection: bit 0 privileged, bit 1 non-secure, bit 2 instruction.
     pub prot: u8,
-    /// AXI cache bits (AxCACHE[2:0] as the TRM maps them).
+    /// AXI cache bits (`AxCACHE[2:0]` as the TRM maps them).
     pub cache: u8,
 }
 

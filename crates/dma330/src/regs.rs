@@ -4,7 +4,7 @@
 //! Offsets and fields as restated in `platform.md` §B.1 and §B.5. The same map serves the
 //! Cyclone V secure frame, the non-secure frame and QEMU's single frame.
 
-/// Manager status (DSR): [3:0] state, [8:4] wakeup event, [9] non-secure.
+/// Manager status (DSR): bits 3:0 state, 8:4 wakeup event, 9 non-secure.
 pub const DSR: usize = 0x000;
 /// Manager program counter.
 pub const DPC: usize = 0x004;

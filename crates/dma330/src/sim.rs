@@ -277,16 +277,20 @@ impl<M: Memory> Inner<M> {
             (true, false) => Err(fault::OPERAND_INVALID),
             _ => self.debug_insn(on_channel, chan, &bytes),
         };
-        if let Err(bits) = bits {
-            let bits = bits | fault::DBG_INSTR;
-            if on_channel && chan < self.chans.len() {
-                let c = &mut self.chans[chan];
-                c.fault |= bits;
-                c.state = ThreadState::Faulting;
-            } else {
-                self.manager.fault |= bits;
+        let thread_exists = !on_channel || chan < self.chans.len();
+        match bits {
+            Err(bits) if on_channel && thread_exists => {
+                self.chans[chan].raise(bits | fault::DBG_INSTR)
+            }
+            Err(bits) => {
+                self.manager.fault |= bits | fault::DBG_INSTR;
                 self.manager.faulting = true;
             }
+            // As QEMU does: any fault the thread holds after a debug instruction is marked.
+            Ok(()) if on_channel && self.chans[chan].fault != 0 => {
+                self.chans[chan].fault |= fault::DBG_INSTR;
+            }
+            Ok(()) => {}
         }
     }
 
@@ -350,7 +354,16 @@ impl<M: Memory> Inner<M> {
     /// Run all runnable channels until none makes progress (QEMU's `pl330_exec` loop).
     fn run_all(&mut self) {
         let before = self.shared.mis;
+        let mut total = 0u64;
         loop {
+            if total >= self.cfg.step_limit {
+                // Threads that keep waking each other (SEV/WFE ping-pong) would spin forever
+                // in QEMU; here they lock up like a single runaway thread does.
+                for c in self.chans.iter_mut().filter(|c| c.is_runnable()) {
+                    c.raise(fault::LOCKUP_ERR);
+                }
+                break;
+            }
             let mut progress = false;
             for i in 0..self.chans.len() {
                 if !self.chans[i].is_runnable() {
@@ -370,6 +383,7 @@ impl<M: Memory> Inner<M> {
                     &mut self.mem,
                 );
                 self.steps += steps;
+                total += steps;
                 progress |= snapshot != (self.chans[i].pc, self.chans[i].state, self.shared.ris);
             }
             if !progress {

@@ -219,3 +219,27 @@ fn sync_window_implements_the_doorbell_protocol() {
     assert_eq!((w[regs::INTMIS / 4], w[regs::INTCLR / 4]), (0, 0));
     assert!(d.sync_window(&mut [0u32; 16]).is_err());
 }
+
+#[test]
+fn ping_pong_threads_lock_up_instead_of_spinning() {
+    // Channel 0: loop { WFE 0; SEV 1 }, channel 1: loop { WFE 1; SEV 0 }, started with event 0.
+    let a = dma330::text::assemble("a: DMAWFE 0\nDMASEV 1\nDMALPEND LC1, a, forever").unwrap();
+    let b = dma330::text::assemble("b: DMAWFE 1\nDMASEV 0\nDMALPEND LC1, b, forever").unwrap();
+    let mut mem = VecMemory::new(BASE, 0x1000);
+    mem.write(PROG, &a).unwrap();
+    mem.write(PROG + 0x100, &b).unwrap();
+    let d = Dmac::new(
+        mem,
+        Config {
+            step_limit: 10_000,
+            ..Config::cyclone_v()
+        },
+    );
+    go(&d, 0, PROG);
+    go(&d, 1, PROG + 0x100);
+    d.write32(regs::DBGINST0, regs::dbginst0_manager(0x34, 0))
+        .unwrap();
+    d.write32(regs::DBGCMD, 0).unwrap();
+    assert_eq!(rd(&d, regs::FSRC) & 3, 3, "both channels locked up");
+    assert_eq!(rd(&d, regs::ftr(0)) & fault::LOCKUP_ERR, fault::LOCKUP_ERR);
+}
