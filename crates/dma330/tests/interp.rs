@@ -608,3 +608,58 @@ fn conditional_transfers_are_nops_under_the_other_flag() {
     assert_eq!((ch.sar, ch.dar), (SRC + 4, SRC + 0x104));
     assert_eq!(mem.slice(SRC + 0x100, 5), &[1, 2, 3, 4, 0]);
 }
+
+#[test]
+fn mfifo_limit_faults_loads_that_do_not_fit() {
+    // Two 128-byte loads before any store: fine for QEMU, too much for a 192-byte MFIFO.
+    let ccr = Ccr::mem_to_mem(BeatSize::B8, 16).bits().unwrap();
+    let code = build(|b| {
+        push(
+            b,
+            &[
+                Insn::Mov {
+                    reg: MovReg::Ccr,
+                    imm: ccr,
+                },
+                Insn::Mov {
+                    reg: MovReg::Sar,
+                    imm: SRC,
+                },
+                Insn::Mov {
+                    reg: MovReg::Dar,
+                    imm: SRC + 0x400,
+                },
+                Insn::Ld { cond: Cond::Always },
+                Insn::Ld { cond: Cond::Always },
+                Insn::St { cond: Cond::Always },
+                Insn::St { cond: Cond::Always },
+                Insn::End,
+            ],
+        )
+    });
+    let mut mem = VecMemory::new(BASE, 0x2_0000);
+    mem.write(PROG, &code).unwrap();
+    let (_, stop, _) = interp::run_program(PROG, &Config::cyclone_v(), &mut mem);
+    assert_eq!(stop, Stop::Stopped);
+    let cfg = Config {
+        mfifo_limit: Some(192),
+        ..Config::cyclone_v()
+    };
+    let (_, stop, _) = interp::run_program(PROG, &cfg, &mut mem);
+    assert_eq!(
+        stop,
+        Stop::Faulted {
+            fault: fault::MFIFO_ERR,
+            pc: PROG + 20
+        }
+    );
+    // Every generated copy keeps at most one burst in flight.
+    let code = gen::frame_copy(SRC, SRC + 0x10_0000, &CopyOptions::default()).unwrap();
+    let mut mem = VecMemory::new(BASE, 0x20_0000);
+    mem.write(PROG, &code).unwrap();
+    let cfg = Config {
+        mfifo_limit: Some(128),
+        ..Config::cyclone_v()
+    };
+    assert_eq!(interp::run_program(PROG, &cfg, &mut mem).1, Stop::Stopped);
+}

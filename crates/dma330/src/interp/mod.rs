@@ -216,9 +216,9 @@ fn execute(
         },
         // DMAGO is for the manager thread only.
         Insn::Go { .. } => fail(ch, fault::UNDEF_INSTR),
-        Insn::Ld { cond } => load(ch, mem, cond),
+        Insn::Ld { cond } => load(ch, cfg, mem, cond),
         Insn::LdP { cond, periph } => match check_periph(ch, cfg, periph) {
-            Ok(()) => load(ch, mem, cond.cond()),
+            Ok(()) => load(ch, cfg, mem, cond.cond()),
             Err(bits) => fail(ch, bits),
         },
         Insn::St { cond } => store(ch, mem, cond),
@@ -312,13 +312,21 @@ pub fn signal_event(shared: &mut Shared, bit: u32) {
     shared.ris |= bit;
 }
 
-fn load(ch: &mut ChannelState, mem: &mut dyn Memory, cond: Cond) -> Flow {
+fn load(ch: &mut ChannelState, cfg: &Config, mem: &mut dyn Memory, cond: Cond) -> Flow {
     if !cond_holds(ch, cond) {
         return Flow::Next;
     }
     let (size, len, inc) = side(ch.ccr, 0);
     let num = if cond == Cond::Single { 1 } else { len };
     let (list, _) = beats(ch.sar, size, num, inc);
+    let bytes: u32 = list.iter().map(|&(_, n)| n).sum();
+    if cfg
+        .mfifo_limit
+        .is_some_and(|limit| ch.mfifo.len() as u64 + u64::from(bytes) > u64::from(limit))
+    {
+        ch.raise(fault::MFIFO_ERR);
+        return Flow::Next;
+    }
     let mut buf = [0u8; 128];
     for (addr, n) in list {
         let b = &mut buf[..n as usize];

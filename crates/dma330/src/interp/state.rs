@@ -20,6 +20,9 @@ pub struct Config {
     pub ns_periphs: u32,
     /// Instructions one run may execute before it is declared locked up.
     pub step_limit: u64,
+    /// MFIFO bytes a channel may hold; a load that would exceed it faults with `mfifo_err`, as
+    /// real hardware does. `None` (the default) follows QEMU, which never runs out.
+    pub mfifo_limit: Option<u32>,
 }
 
 impl Config {
@@ -33,6 +36,7 @@ impl Config {
             ns_events: 0,
             ns_periphs: 0,
             step_limit: 50_000_000,
+            mfifo_limit: None,
         }
     }
     /// QEMU's `xilinx-zynq-a9` instance: 8 channels, 16 events, 4 peripheral requests.
