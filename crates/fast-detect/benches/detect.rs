@@ -4,13 +4,21 @@
 //! `cargo bench -p fast-detect --bench detect [-- ITERATIONS]` prints, per vector, the median,
 //! 10th and 90th percentile of the wall time of one `detect_into` call (buffers reused, as in the
 //! daemon), after a warm-up. Vectors: `$UVDAR_VECTORS/fast` or `../shared/vectors/fast`.
+//!
+//! `--marks`: additionally bracket 10 calls per vector with `getppid()` marker syscalls, for
+//! instruction counting of an armv7 build under qemu-arm with the `insn-marks` TCG plugin
+//! (`scripts/setup.d/50-insn-plugin.sh`); see docs/performance.md for the command.
 
 use std::path::PathBuf;
 use std::time::Instant;
 
 use fast_detect::{Detections, Detector, DetectorConfig};
 
+/// Calls between two instruction-count marks (`--marks`).
+const MARKED_CALLS: usize = 10;
+
 fn main() {
+    let marks = std::env::args().any(|a| a == "--marks");
     let iterations: usize = std::env::args()
         .skip(1)
         .find_map(|a| a.parse().ok())
@@ -62,6 +70,15 @@ fn main() {
         for _ in 0..20 {
             det.detect_into(img.as_raw(), mask.as_deref(), &mut out)
                 .expect("detect");
+        }
+        if marks {
+            // Two marks around MARKED_CALLS calls: instructions per frame = delta / MARKED_CALLS.
+            let _ = std::os::unix::process::parent_id();
+            for _ in 0..MARKED_CALLS {
+                det.detect_into(img.as_raw(), mask.as_deref(), &mut out)
+                    .expect("detect");
+            }
+            let _ = std::os::unix::process::parent_id();
         }
         let mut times: Vec<f64> = (0..iterations)
             .map(|_| {

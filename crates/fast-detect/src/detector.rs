@@ -4,8 +4,8 @@
 //!
 //! Speed comes from three shortcuts that do not change the output (the naive oracle in
 //! `crate::naive` checks that on random images):
-//! * rows are scanned in 32-pixel chunks and a chunk whose brightest pixel does not exceed the
-//!   threshold is skipped whole (the common case: dark background);
+//! * dark runs of a row (the common case: UV background) are skipped whole: 32-pixel chunks by
+//!   their vectorised maximum, or, on targets without SIMD, machine words by a SWAR test;
 //! * a centre closer than 3 px to the border can produce nothing (its radius-3 ring leaves the
 //!   image, and so does its radius-4 ring, which also rules out a sun pixel), and one at exactly
 //!   3 px can only be a radius-3 marker, so ring samples need no bounds checks;
@@ -15,9 +15,24 @@
 use crate::config::DetectorConfig;
 use crate::pattern::{flat, INTERIOR, RING3, RING4};
 use crate::sun::SunClusters;
+use crate::swar::AnyAbove;
 
-/// Skip granularity of the scan.
+/// Skip granularity of the SIMD scan.
 const CHUNK: usize = 32;
+/// Skip granularity of the SWAR scan (per-chunk overhead dominates smaller chunks on armv7).
+const SWAR_CHUNK: usize = 64;
+
+/// Which scan a target uses.
+struct Scan;
+
+impl Scan {
+    /// The SWAR scan where the byte-wise maximum would not vectorise.
+    const NATIVE_SWAR: bool = !cfg!(any(
+        target_arch = "x86_64",
+        target_arch = "aarch64",
+        target_feature = "neon"
+    ));
+}
 
 /// An image position.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -133,6 +148,16 @@ impl Detector {
         mask: Option<&[u8]>,
         out: &mut Detections,
     ) -> Result<(), DetectError> {
+        self.detect_with::<{ Scan::NATIVE_SWAR }>(image, mask, out)
+    }
+
+    /// [`Detector::detect_into`] with an explicit scan variant (tests compare both).
+    pub(crate) fn detect_with<const SWAR: bool>(
+        &mut self,
+        image: &[u8],
+        mask: Option<&[u8]>,
+        out: &mut Detections,
+    ) -> Result<(), DetectError> {
         let (width, height) = (self.width, self.height);
         if image.len() != width * height {
             return Err(DetectError::ImageSize {
@@ -157,24 +182,39 @@ impl Detector {
         out.raw_markers.clear();
         out.sun_points.clear();
 
-        let t = self.config.threshold;
-        for j in 0..height {
-            let row = &image[j * width..(j + 1) * width];
-            for (c, chunk) in row.chunks(CHUNK).enumerate() {
-                if chunk.iter().fold(0u8, |a, &b| a.max(b)) <= t {
-                    continue;
-                }
-                for (k, &v) in chunk.iter().enumerate() {
-                    if v > t {
-                        self.pixel(image, mask, c * CHUNK + k, j, out);
-                    }
-                }
-            }
-        }
+        self.scan::<SWAR>(image, mask, out);
         self.sun.points_into(&mut out.sun_points);
         crate::sun::filter_markers(&out.raw_markers, &out.sun_points, &mut out.points);
         out.published = out.points.len() <= self.config.max_markers;
         Ok(())
+    }
+
+    /// Visit every pixel above the threshold in raster order, skipping dark runs: 32-pixel
+    /// chunks by their maximum (vectorised where the target has SIMD), or machine words with the
+    /// SWAR test of [`crate::swar`] (targets without SIMD, e.g. armv7 without NEON). Both visit
+    /// exactly the same pixels; the tests run both.
+    fn scan<const SWAR: bool>(&mut self, image: &[u8], mask: Option<&[u8]>, out: &mut Detections) {
+        let t = self.config.threshold;
+        let bright = AnyAbove::new(t);
+        let step = if SWAR { SWAR_CHUNK } else { CHUNK };
+        for j in 0..self.height {
+            let row = &image[j * self.width..(j + 1) * self.width];
+            for (c, chunk) in row.chunks(step).enumerate() {
+                let skip = if SWAR {
+                    !bright.any(chunk)
+                } else {
+                    chunk.iter().fold(0u8, |a, &b| a.max(b)) <= t
+                };
+                if skip {
+                    continue;
+                }
+                for (k, &v) in chunk.iter().enumerate() {
+                    if v > t {
+                        self.pixel(image, mask, c * step + k, j, out);
+                    }
+                }
+            }
+        }
     }
 
     /// Examine the centre (i, j), known to be above the threshold.

@@ -27,6 +27,7 @@ mod detector;
 mod naive;
 pub mod pattern;
 pub mod sun;
+mod swar;
 
 pub use config::DetectorConfig;
 pub use detector::{DetectError, Detections, Detector, Point};

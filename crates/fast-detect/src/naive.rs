@@ -209,6 +209,18 @@ mod tests {
             let _ = d.detect(&img, mask.as_deref()).unwrap();
             let got = d.detect(&img, mask.as_deref()).unwrap();
             assert_eq!(got, want, "round {round} ({w}x{h})");
+            // Both scan variants, whichever this target uses natively.
+            for swar in [false, true] {
+                let mut other = Detections::default();
+                if swar {
+                    d.detect_with::<true>(&img, mask.as_deref(), &mut other)
+                        .unwrap();
+                } else {
+                    d.detect_with::<false>(&img, mask.as_deref(), &mut other)
+                        .unwrap();
+                }
+                assert_eq!(other, want, "round {round} ({w}x{h}) swar={swar}");
+            }
             markers += got.points.len();
             suns += got.sun_points.len();
             filtered += got.raw_markers.len() - got.points.len();
