@@ -307,3 +307,97 @@ impl StreamingDetector {
         peak
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fpga_regs::detection::Kind;
+
+    fn frame_with(points: &[(usize, usize, u8)]) -> Frame {
+        let mut px = vec![10u8; WIDTH * HEIGHT];
+        for &(x, y, v) in points {
+            px[y * WIDTH + x] = v;
+        }
+        Frame::new(px).unwrap()
+    }
+
+    fn run(f: &Frame, th: Thresholds) -> (Vec<Detection>, FrameStats) {
+        let mut out = Vec::new();
+        let stats = StreamingDetector::new().process(f, th, &mut out);
+        (
+            out.iter().filter_map(|&w| Detection::decode(w)).collect(),
+            stats,
+        )
+    }
+
+    const TH: Thresholds = Thresholds {
+        marker: 120,
+        diff: 60,
+        sun: 240,
+    };
+
+    #[test]
+    fn column_lut_sets_cover_each_ring_exactly() {
+        let det = StreamingDetector::new();
+        let count = |pick: fn(&(u16, u16)) -> u16| {
+            det.rows.iter().map(|r| pick(r).count_ones()).sum::<u32>()
+        };
+        assert_eq!(count(|r| r.0), 16);
+        assert_eq!(count(|r| r.1), 24);
+        // dx = ±3 samples rows −1..=1 of the radius-3 ring.
+        assert_eq!(det.rows[1].0, 0b0_0011_1000);
+    }
+
+    #[test]
+    fn a_spot_is_reported_at_its_interior_peak_once() {
+        // Centre above threshold at (100, 50); a brighter pixel right below inside the interior.
+        let f = frame_with(&[(100, 50, 200), (101, 51, 230), (100, 51, 190)]);
+        let (d, stats) = run(&f, TH);
+        assert_eq!(d, [Detection::marker(101, 51)]);
+        // (100, 51) and (101, 51) pass too but are already covered: duplicate filtering.
+        assert_eq!((stats.markers, stats.duplicates), (1, 2));
+    }
+
+    #[test]
+    fn borders_and_thresholds_are_respected() {
+        // x = 2 is too close for any ring; x = 3 fits the radius-3 ring only.
+        let f = frame_with(&[(2, 100, 250), (3, 200, 250), (700, 300, 120)]);
+        let (d, _) = run(&f, TH);
+        assert_eq!(
+            d,
+            [Detection::marker(3, 200)],
+            "120 is not above the marker threshold"
+        );
+    }
+
+    #[test]
+    fn a_flat_bright_disc_gives_sun_words_only() {
+        let mut pts = Vec::new();
+        for y in 190..=210 {
+            for x in 290..=310 {
+                pts.push((x, y, 250));
+            }
+        }
+        let (d, stats) = run(&frame_with(&pts), TH);
+        assert!(stats.suns > 0 && stats.markers == 0);
+        assert!(d.iter().all(|w| w.kind == Kind::Sun));
+        // Sun pixels need the whole radius-4 ring on the disc: 13×13 interior pixels.
+        assert_eq!(stats.suns, 13 * 13);
+        // The same disc is no sun below the sun threshold.
+        let (_, dim) = run(&frame_with(&pts), Thresholds { sun: 250, ..TH });
+        assert_eq!(dim.suns, 0);
+    }
+
+    #[test]
+    fn state_does_not_leak_between_frames() {
+        let a = frame_with(&[(100, 50, 200)]);
+        let b = frame_with(&[(400, 300, 220)]);
+        let mut det = StreamingDetector::new();
+        let (mut wa, mut wb) = (Vec::new(), Vec::new());
+        det.process(&a, TH, &mut wa);
+        det.process(&b, TH, &mut wb);
+        let fresh = run(&b, TH).0;
+        let got: Vec<Detection> = wb.iter().filter_map(|&w| Detection::decode(w)).collect();
+        assert_eq!(got, fresh);
+    }
+}
