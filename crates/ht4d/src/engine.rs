@@ -14,6 +14,10 @@ use crate::signal::Retriever;
 use crate::tables::Tables;
 use crate::Point;
 
+/// Most points accepted in one frame (the detector publishes at most 100). Bounds every Hough
+/// count by `M · MAX_FRAME_POINTS < 2^22`, which the production engine's packed keys rely on.
+pub const MAX_FRAME_POINTS: usize = 65_536;
+
 /// A frame that cannot be inserted.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum FrameError {
@@ -30,6 +34,14 @@ pub enum FrameError {
         width: u32,
         /// Image height.
         height: u32,
+    },
+    /// More than [`MAX_FRAME_POINTS`] points in one frame.
+    #[error("frame has {count} points, more than the limit of {max}")]
+    TooManyPoints {
+        /// Points in the frame.
+        count: usize,
+        /// The limit.
+        max: usize,
     },
 }
 
@@ -84,6 +96,12 @@ impl Core {
     }
 
     pub fn insert_frame(&mut self, points: &[Point]) -> Result<(), FrameError> {
+        if points.len() > MAX_FRAME_POINTS {
+            return Err(FrameError::TooManyPoints {
+                count: points.len(),
+                max: MAX_FRAME_POINTS,
+            });
+        }
         let (w, h) = (
             self.config.params().image_width,
             self.config.params().image_height,

@@ -37,7 +37,7 @@ mod timing;
 mod tracker;
 
 pub use config::{Config, ConfigError, Params};
-pub use engine::{Engine, FrameError};
+pub use engine::{Engine, FrameError, MAX_FRAME_POINTS};
 pub use reference::ReferenceEngine;
 pub use result::{Diagnostics, FlatStats, Results, Signal, Source, Track, FLAT_HASH_START};
 pub use sequence::{parse_sequences, parse_sequences_raw, SequenceError, SequenceFormat};

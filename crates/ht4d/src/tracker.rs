@@ -8,12 +8,14 @@
 //! - The votes landing on row `y` come from the (frame, point) pairs whose mask layer reaches
 //!   `y`; each mask is stored row by row, so a pair contributes one contiguous run of
 //!   pre-encoded offsets (`(dx + c) << shift | z`) to the row.
-//! - The row's counters (`W · 2^shift` `u32`, 770 KB for 752 px and 256 cells) are never cleared:
-//!   each row gets a fresh *epoch* base `B`, a counter `< B` counts as 0, and a vote stores
-//!   `max(counter, B) + 1`. Between rows `B` grows by one more than the largest possible count.
-//! - The per-pixel maximum and its first cell are maintained while voting (a counter that
-//!   reaches the current maximum with a smaller cell index takes it over), which yields exactly
-//!   the reference's "first strictly greater" scan without scanning 256 cells per pixel.
+//! - Each counter is a *key* `(v << shift) | (zmask − z)`: the vote count `v` above the bits
+//!   that rank its cell `z`, smaller `z` ranking higher. The maximum key of a pixel is then
+//!   exactly the reference's flattening result ("first strictly greater" over z = the largest
+//!   count, ties to the smallest z), kept up to date with one `max` per vote instead of a scan of
+//!   256 cells per pixel. Voting is branch-free: `key = max(key, B | rank) + (1 << shift)`.
+//! - The row's keys (`W · 2^shift` `u32`, 770 KB for 752 px and 256 cells) are never cleared:
+//!   each row gets a fresh *epoch* `B = e << shift`; any key below `B` is stale and counts as 0.
+//!   Between rows `e` grows by one more than the largest possible count.
 //! - Only pixels reaching `hough_thresh` can become peaks (§8), so they are kept as a
 //!   raster-ordered candidate list; nullification and the greedy search work on that list.
 //!
@@ -51,9 +53,11 @@ pub struct Tracker {
     /// Per layer: (dy_min, dy_max, dx_min, dx_max), `None` for an empty layer.
     extent: Vec<Option<(i32, i32, i32, i32)>>,
     shift: u32,
+    /// Per (pixel of the current row, cell): the vote key.
     counts: Vec<u32>,
-    row_max: Vec<u32>,
-    row_arg: Vec<u8>,
+    /// Per pixel of the current row: the maximum key.
+    row_key: Vec<u32>,
+    /// Epoch of the current row (in counts, before the shift).
     epoch: u32,
     pairs: Vec<Pair>,
     active: Vec<Pair>,
@@ -101,8 +105,7 @@ impl Tracker {
             extent,
             shift,
             counts: vec![0; w << shift],
-            row_max: vec![0; w],
-            row_arg: vec![0; w],
+            row_key: vec![0; w],
             epoch: 0,
             pairs: Vec::new(),
             active: Vec::new(),
@@ -162,7 +165,10 @@ impl Tracker {
         let thresh = self.core.config.hough_thresh();
         let (shift, c) = (self.shift, self.core.tables.center as i32);
         let zmask = (1u32 << shift) - 1;
+        // Counts are bounded by the points held (≤ M · MAX_FRAME_POINTS < 2^22), so a key
+        // `(epoch + count) << shift` fits in 32 bits whenever `epoch + step ≤ max_epoch`.
         let step = max_count.saturating_add(1);
+        let max_epoch = u32::MAX >> shift;
         self.cands.clear();
         self.active.clear();
         let mut next = 0;
@@ -175,13 +181,15 @@ impl Tracker {
             if self.active.is_empty() {
                 continue;
             }
-            if u32::MAX - self.epoch < step {
-                // Epoch space exhausted (after ~40 000 computations): start over from zero.
+            if max_epoch - self.epoch < step {
+                // Epoch space exhausted (every ~150 computations in the FPGA configuration):
+                // start over from zero; costs one pass over the 770 KB of keys.
                 self.counts.fill(0);
-                self.row_max.fill(0);
+                self.row_key.fill(0);
                 self.epoch = 0;
             }
             let epoch = self.epoch;
+            let stale_below = (epoch + 1) << shift;
             let (mut x_lo, mut x_hi) = (w, -1);
             for k in 0..self.active.len() {
                 let Pair { t, p, .. } = self.active[k];
@@ -203,28 +211,22 @@ impl Tracker {
                 x_lo = x_lo.min(p.x + dx0);
                 x_hi = x_hi.max(p.x + dx1);
                 let base = ((p.x - c) as isize) << shift;
-                for &off in run {
-                    let i = (base + off as isize) as usize;
-                    let v = self.counts[i].max(epoch) + 1;
-                    self.counts[i] = v;
-                    let x = i >> shift;
-                    let m = self.row_max[x];
-                    if v >= m {
-                        let z = (off & zmask) as u8;
-                        if v > m || z < self.row_arg[x] {
-                            self.row_max[x] = v;
-                            self.row_arg[x] = z;
-                        }
-                    }
-                }
+                vote_run(
+                    run,
+                    base,
+                    epoch << shift,
+                    zmask,
+                    &mut self.counts,
+                    &mut self.row_key,
+                );
             }
             let row = (y * w) as usize;
             for x in x_lo.max(0)..=x_hi.min(w - 1) {
-                let m = self.row_max[x as usize];
-                if m <= epoch {
+                let key = self.row_key[x as usize];
+                if key < stale_below {
                     continue;
                 }
-                let (value, z) = (m - epoch, self.row_arg[x as usize]);
+                let (value, z) = ((key >> shift) - epoch, (zmask - (key & zmask)) as u8);
                 let pix = row + x as usize;
                 self.core.index[pix] = z;
                 if let Some(s) = stats.as_mut() {
@@ -291,6 +293,31 @@ impl Tracker {
     }
 }
 
+/// Add one vote per encoded offset of `run` (a pair's mask row, already clipped to the image)
+/// and keep each pixel's maximum key up to date. `base_key` is the row epoch `B`.
+///
+/// Kept apart so the row buffers are distinct slices the optimiser need not reload.
+#[inline(always)]
+fn vote_run(
+    run: &[u32],
+    base: isize,
+    base_key: u32,
+    zmask: u32,
+    counts: &mut [u32],
+    row_key: &mut [u32],
+) {
+    let shift = zmask.count_ones();
+    let one = zmask + 1;
+    for &off in run {
+        let i = (base + off as isize) as usize;
+        // `!off & zmask` = zmask − z: smaller cells rank higher among equal counts.
+        let key = counts[i].max(base_key | (!off & zmask)) + one;
+        counts[i] = key;
+        let x = i >> shift;
+        row_key[x] = row_key[x].max(key);
+    }
+}
+
 impl Engine for Tracker {
     fn config(&self) -> &Config {
         &self.core.config
@@ -324,8 +351,7 @@ impl Engine for Tracker {
             + (self.offs.capacity() + self.row_start.capacity()) * 4
             + self.extent.capacity() * size_of::<Option<(i32, i32, i32, i32)>>()
             + self.counts.capacity() * 4
-            + self.row_max.capacity() * 4
-            + self.row_arg.capacity()
+            + self.row_key.capacity() * 4
             + (self.pairs.capacity() + self.active.capacity()) * size_of::<Pair>()
             + self.cands.capacity() * size_of::<Candidate>()
             + self.peaks.capacity() * size_of::<(Point, u32)>()

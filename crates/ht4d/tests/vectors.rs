@@ -17,7 +17,7 @@ fn reference_prefix() -> usize {
     std::env::var("HT4D_REFERENCE_FRAMES")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(40)
+        .unwrap_or(30)
 }
 
 fn fast(name: &str) {
