@@ -76,6 +76,22 @@ pub enum AsmError {
         /// Buffer size.
         max: usize,
     },
+    /// A transfer whose address range runs past the end of the 32-bit address space.
+    #[error("{len} bytes at {addr:#010x} run past the end of the address space")]
+    AddressWrap {
+        /// Start address.
+        addr: u32,
+        /// Length in bytes.
+        len: u32,
+    },
+    /// An address that is not a multiple of the beat size the transfer needs.
+    #[error("address {addr:#010x} is not aligned to the {beat}-byte beat")]
+    Misaligned {
+        /// The address.
+        addr: u32,
+        /// Beat size in bytes.
+        beat: u32,
+    },
     /// A transfer length the generator cannot express with the requested burst shape.
     #[error("length {len} is not a multiple of the {burst}-byte burst")]
     Length {

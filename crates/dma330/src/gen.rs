@@ -85,6 +85,14 @@ pub fn finish_with_event(b: &mut ProgramBuilder, event: Option<Event>) -> Result
     Ok(())
 }
 
+fn check_range(addr: u32, len: u32) -> Result<(), AsmError> {
+    // Ending exactly at 4 GiB is fine; going past it would wrap to address 0.
+    if u64::from(addr) + u64::from(len) > 1 << 32 {
+        return Err(AsmError::AddressWrap { addr, len });
+    }
+    Ok(())
+}
+
 /// Append the body of a `len`-byte memory copy from `src` to `dst` (sets SAR/DAR/CCR).
 pub fn emit_copy(
     b: &mut ProgramBuilder,
@@ -93,6 +101,8 @@ pub fn emit_copy(
     len: u32,
     opts: &CopyOptions,
 ) -> Result<(), AsmError> {
+    check_range(src, len)?;
+    check_range(dst, len)?;
     b.push(Insn::Mov {
         reg: MovReg::Sar,
         imm: src,
@@ -169,9 +179,18 @@ pub fn periph_transfer(
 ) -> Result<Vec<u8>, AsmError> {
     let beat = opts.max_beat;
     let burst = beat.bytes() * u32::from(opts.burst_len);
-    if len % burst != 0 || periph_addr % beat.bytes() != 0 || mem_addr % beat.bytes() != 0 {
+    if len % burst != 0 {
         return Err(AsmError::Length { len, burst });
     }
+    for addr in [periph_addr, mem_addr] {
+        if addr % beat.bytes() != 0 {
+            return Err(AsmError::Misaligned {
+                addr,
+                beat: beat.bytes(),
+            });
+        }
+    }
+    check_range(mem_addr, len)?;
     let (src, dst, src_inc) = match dir {
         PeriphDirection::FromPeriph => (periph_addr, mem_addr, false),
         PeriphDirection::ToPeriph => (mem_addr, periph_addr, true),

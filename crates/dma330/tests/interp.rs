@@ -569,7 +569,32 @@ fn peripheral_transfers_follow_the_request_flag() {
         interp::run(&mut ch, &cfg, &mut shared, &mut mem).0,
         Stop::Stopped
     );
-    assert!(gen::periph_transfer(PeriphDirection::ToPeriph, p, fifo, dst, 100, &opts).is_err());
+    let err = gen::periph_transfer(PeriphDirection::ToPeriph, p, fifo, dst, 100, &opts);
+    assert_eq!(
+        err.unwrap_err(),
+        dma330::AsmError::Length {
+            len: 100,
+            burst: 128
+        }
+    );
+    let err = gen::periph_transfer(PeriphDirection::ToPeriph, p, fifo + 4, dst, 128, &opts);
+    assert_eq!(
+        err.unwrap_err(),
+        dma330::AsmError::Misaligned {
+            addr: fifo + 4,
+            beat: 8
+        }
+    );
+    let err = gen::copy(0xffff_ff00, 0, 0x100, &opts).map(|_| ());
+    assert_eq!(err, Ok(()), "ending exactly at 4 GiB is fine");
+    let err = gen::copy(0, 0xffff_ff00, 0x101, &opts).unwrap_err();
+    assert_eq!(
+        err,
+        dma330::AsmError::AddressWrap {
+            addr: 0xffff_ff00,
+            len: 0x101
+        }
+    );
 }
 
 #[test]
