@@ -143,4 +143,37 @@ mod tests {
         assert_eq!(kept, expected);
         assert!(c.words.len() > got.len());
     }
+
+    /// The daemon's default post-processing (merge 5 px, 8 px sun filter on raw sun words, at
+    /// most 30 markers) is meant for a design reporting every passing pixel; on the twin's peak
+    /// words it departs from the reference where pairs are close (f06) or markers sit 8–25 px
+    /// from a sun (f03). Pinned so a change of either side is noticed (docs/twin.md).
+    #[test]
+    fn default_post_config_differs_where_documented() {
+        let mut det = StreamingDetector::new();
+        let mut post = PostProcessor::new(PostConfig::default()).unwrap();
+        for (name, fewer) in [("f06_clusters", true), ("f03_near_sun", false)] {
+            let dir = vectors().join(name);
+            let read = |f: &str| -> Value {
+                serde_json::from_str(&std::fs::read_to_string(dir.join(f)).unwrap()).unwrap()
+            };
+            let frame = Frame::load_png(&dir.join("image.png")).unwrap();
+            let mut words = Vec::new();
+            det.process(&frame, thresholds(&read("config.json")), &mut words);
+            words.push(0);
+            let got = post.process(&words).markers.len();
+            let want = points(&read("expected.json")["points"]).len();
+            if fewer {
+                assert!(
+                    got < want,
+                    "{name}: merging should drop markers ({got} vs {want})"
+                );
+            } else {
+                assert!(
+                    got > want,
+                    "{name}: the 8 px filter should keep more ({got} vs {want})"
+                );
+            }
+        }
+    }
 }
