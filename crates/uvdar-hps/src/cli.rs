@@ -37,6 +37,28 @@ pub enum Command {
     Dma(commands::dma::DmaArgs),
     /// Offline review of MCAP recordings: info, export, sheet, rerun, recover.
     Review(commands::review::ReviewArgs),
+    /// Run the daemon (board devices, --twin, or --devroot DIR).
+    Run(commands::run::RunArgs),
+    /// Show the daemon's state and figures.
+    Status(commands::status::StatusArgs),
+    /// Get or set the FAST thresholds of the FPGA.
+    Threshold(commands::threshold::ThresholdArgs),
+    /// Capture camera frames into an MCAP file or PNG folder.
+    Grab(commands::grab::GrabArgs),
+    /// Replay recorded frames through the FPGA (HPS replay source).
+    Play(commands::play::PlayArgs),
+    /// Start or stop MCAP recording.
+    Record(commands::record::RecordArgs),
+    /// MT9V034 camera settings (exposure, AEC, flip).
+    Camera(commands::camera::CameraArgs),
+    /// Configuration file tools.
+    Config(commands::config::ConfigArgs),
+    /// Twin, daemon, HT4D and recorder in one process, scored against the twin's ground truth.
+    #[cfg(feature = "twin")]
+    Demo(commands::demo::DemoArgs),
+    /// Run the FPGA twin as its own process behind a device root (for `run --devroot DIR`).
+    #[cfg(feature = "twin")]
+    Twin(commands::twin::TwinArgs),
 }
 
 /// Parse the command line, run the subcommand and map its result to an exit code.
@@ -55,6 +77,18 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Detect(a) => commands::detect::run(a),
         Command::Dma(a) => commands::dma::run(a),
         Command::Review(a) => commands::review::run(a),
+        Command::Run(a) => commands::run::run(a),
+        Command::Status(a) => commands::status::run(a),
+        Command::Threshold(a) => commands::threshold::run(a),
+        Command::Grab(a) => commands::grab::run(a),
+        Command::Play(a) => commands::play::run(a),
+        Command::Record(a) => commands::record::run(a),
+        Command::Camera(a) => commands::camera::run(a),
+        Command::Config(a) => commands::config::run(a),
+        #[cfg(feature = "twin")]
+        Command::Demo(a) => commands::demo::run(a),
+        #[cfg(feature = "twin")]
+        Command::Twin(a) => commands::twin::run(a),
     }
 }
 

@@ -10,8 +10,14 @@ pub mod commands;
 pub mod config;
 pub mod control;
 pub mod daemon;
+pub mod demo_score;
 pub mod error;
 pub mod hw;
+pub mod logging;
+pub mod runner;
+pub mod sequences;
 pub mod stats;
 pub mod status;
 pub mod thresholds;
+#[cfg(feature = "twin")]
+pub mod twin_env;

@@ -139,8 +139,10 @@ pub trait Backend {
     /// Register the interrupt endpoint for readability.
     fn register(&mut self, registry: &Registry, token: Token) -> std::io::Result<()>;
 
-    /// Handle readiness of the interrupt endpoint: drain it, push what happened.
-    fn ready(&mut self, out: &mut Vec<HwEvent>) -> Result<(), BackendError>;
+    /// Handle readiness of the interrupt endpoint: read a bounded batch, push what happened.
+    /// Returns true when more records may be waiting (the loop calls again without sleeping,
+    /// after serving the tracker and the clients, so a flood cannot starve them).
+    fn ready(&mut self, out: &mut Vec<HwEvent>) -> Result<bool, BackendError>;
 
     /// Write new thresholds (effective from the next frame).
     fn set_thresholds(&mut self, t: Thresholds) -> Result<(), BackendError>;

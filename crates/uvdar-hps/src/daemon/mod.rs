@@ -249,9 +249,10 @@ impl<B: Backend> Daemon<B> {
         let mut events = Events::with_capacity(64);
         let mut hw = Vec::new();
         let mut next_tick = Instant::now();
+        let mut irq_pending = false;
         let result = loop {
             let now = Instant::now();
-            let mut deadline = next_tick;
+            let mut deadline = if irq_pending { now } else { next_tick };
             if let Some(d) = self.server.next_deadline() {
                 deadline = deadline.min(d);
             }
@@ -269,19 +270,22 @@ impl<B: Backend> Daemon<B> {
             let now = Instant::now();
             let mut requests = Vec::new();
             let mut fatal = None;
+            let mut irq_ready = std::mem::take(&mut irq_pending);
             for ev in events.iter() {
                 match ev.token() {
-                    IRQ => {
-                        if let Err(e) = self.backend.ready(&mut hw) {
-                            fatal = Some(e);
-                        }
-                    }
+                    IRQ => irq_ready = true,
                     SIGNALS => self.on_signals(),
                     WAKE => {}
                     t if self.server.owns(t) => {
                         requests.extend(self.server.ready(self.poll.registry(), t, now));
                     }
                     _ => {}
+                }
+            }
+            if irq_ready {
+                match self.backend.ready(&mut hw) {
+                    Ok(more) => irq_pending = more,
+                    Err(e) => fatal = Some(e),
                 }
             }
             if let Some(e) = fatal {

@@ -67,6 +67,9 @@ impl DevicePaths {
 const FRAME_LINE: &str = "frame";
 const DET_LINE: &str = "detections";
 const REPLAY_LINE: &str = "replay";
+/// Reads of the interrupt endpoint per `ready` call (each returns what is queued, up to the
+/// buffer's capacity).
+const MAX_BATCHES: usize = 4;
 
 /// The FPGA reached through mapped windows and the interrupt endpoint.
 #[derive(Debug)]
@@ -259,8 +262,8 @@ impl Backend for HwBackend {
         )
     }
 
-    fn ready(&mut self, out: &mut Vec<HwEvent>) -> Result<(), BackendError> {
-        loop {
+    fn ready(&mut self, out: &mut Vec<HwEvent>) -> Result<bool, BackendError> {
+        for _ in 0..MAX_BATCHES {
             let mut events = std::mem::take(&mut self.events);
             events.clear();
             let n = self
@@ -293,9 +296,10 @@ impl Backend for HwBackend {
             }
             self.events = events;
             if n == 0 {
-                return Ok(());
+                return Ok(false);
             }
         }
+        Ok(true)
     }
 
     fn set_thresholds(&mut self, t: Thresholds) -> Result<(), BackendError> {

@@ -1,0 +1,59 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! What the client subcommands share: the control socket option and error mapping.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use serde_json::Value;
+
+use crate::control::{Client, ClientError, ErrorCode};
+use crate::error::CliError;
+
+/// Default control socket path.
+pub const DEFAULT_SOCKET: &str = "/run/uvdar/control.sock";
+
+/// The `--control-socket` option.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ControlArgs {
+    /// The daemon's control socket.
+    #[arg(long, value_name = "PATH", default_value = DEFAULT_SOCKET)]
+    pub control_socket: PathBuf,
+}
+
+impl ControlArgs {
+    /// Connect with a reply timeout.
+    pub fn connect(&self, timeout: Duration) -> Result<Client, CliError> {
+        Client::connect(&self.control_socket, timeout).map_err(map_error)
+    }
+
+    /// One request, one reply.
+    pub fn call(&self, cmd: &str, args: Value, timeout: Duration) -> Result<Value, CliError> {
+        self.connect(timeout)?.call(cmd, args).map_err(map_error)
+    }
+}
+
+/// Map a client error to the documented exit codes.
+pub fn map_error(e: ClientError) -> CliError {
+    match &e {
+        ClientError::Connect { .. } | ClientError::NoReply => CliError::unavailable(e.to_string()),
+        ClientError::Io { .. } => CliError::unavailable(e.to_string()),
+        ClientError::BadReply { .. } => CliError::failure(e.to_string()),
+        ClientError::Daemon(d) => match d.code {
+            ErrorCode::InvalidArgument | ErrorCode::UnknownCommand => {
+                CliError::usage(e.to_string())
+            }
+            ErrorCode::BadRequest | ErrorCode::TooLarge | ErrorCode::UnsupportedVersion => {
+                CliError::failure(e.to_string())
+            }
+            ErrorCode::Unavailable | ErrorCode::Failed => CliError::failure(e.to_string()),
+        },
+    }
+}
+
+/// Print a JSON value on one line.
+pub fn print_json(v: &Value) {
+    println!("{}", serde_json::to_string(v).unwrap_or_default());
+}
+
+/// The usual reply timeout.
+pub const TIMEOUT: Duration = Duration::from_secs(5);
