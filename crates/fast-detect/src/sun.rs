@@ -8,14 +8,15 @@
 use crate::detector::Point;
 
 /// A sun pixel joins a cluster whose centroid is closer than this.
-pub const CLUSTER_RADIUS: i64 = 20;
+pub const CLUSTER_RADIUS: u16 = 20;
 /// A marker closer than this to a sun point is removed.
-pub const FILTER_RADIUS: i64 = 25;
+pub const FILTER_RADIUS: u16 = 25;
 
-fn dist2(a: Point, b: Point) -> i64 {
-    let dx = i64::from(a.x) - i64::from(b.x);
-    let dy = i64::from(a.y) - i64::from(b.y);
-    dx * dx + dy * dy
+/// Whether `a` is closer than `r` to `b`. The per-axis test first rejects most pairs cheaply
+/// (sun discs send thousands of pixels past every cluster) and bounds the squares to < 2r².
+fn closer_than(a: Point, b: Point, r: u16) -> bool {
+    let (dx, dy) = (a.x.abs_diff(b.x), a.y.abs_diff(b.y));
+    dx < r && dy < r && u32::from(dx).pow(2) + u32::from(dy).pow(2) < u32::from(r).pow(2)
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -65,8 +66,11 @@ impl SunClusters {
     /// Add a sun pixel: to the first cluster whose centroid is closer than 20 px, else to a new
     /// cluster.
     pub fn add(&mut self, p: Point) {
-        let r2 = CLUSTER_RADIUS * CLUSTER_RADIUS;
-        match self.clusters.iter_mut().find(|c| dist2(p, c.centroid) < r2) {
+        match self
+            .clusters
+            .iter_mut()
+            .find(|c| closer_than(p, c.centroid, CLUSTER_RADIUS))
+        {
             Some(c) => c.add(p),
             None => self.clusters.push(Cluster::new(p)),
         }
@@ -83,13 +87,8 @@ impl SunClusters {
 
 /// Append to `out` the markers that are at least 25 px from every sun point, in order.
 pub fn filter_markers(markers: &[Point], sun_points: &[Point], out: &mut Vec<Point>) {
-    let r2 = FILTER_RADIUS * FILTER_RADIUS;
-    out.extend(
-        markers
-            .iter()
-            .copied()
-            .filter(|&m| sun_points.iter().all(|&s| dist2(m, s) >= r2)),
-    );
+    let far = |m: Point| !sun_points.iter().any(|&s| closer_than(m, s, FILTER_RADIUS));
+    out.extend(markers.iter().copied().filter(|&m| far(m)));
 }
 
 #[cfg(test)]
@@ -121,6 +120,24 @@ mod tests {
         let mut out = Vec::new();
         c.points_into(&mut out);
         assert_eq!(out, vec![p(107, 100), p(130, 100)]);
+    }
+
+    #[test]
+    fn closer_than_is_exact_and_handles_far_points() {
+        for (dx, dy) in [
+            (0u16, 0u16),
+            (19, 0),
+            (20, 0),
+            (12, 16),
+            (14, 14),
+            (15, 14),
+            (65535, 3),
+        ] {
+            let (a, b) = (p(0, 0), p(dx, dy));
+            let exact = (f64::from(dx).hypot(f64::from(dy))) < 20.0;
+            assert_eq!(closer_than(a, b, 20), exact, "({dx}, {dy})");
+            assert_eq!(closer_than(b, a, 20), exact, "({dx}, {dy}) swapped");
+        }
     }
 
     #[test]
