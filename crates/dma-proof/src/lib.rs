@@ -1,0 +1,35 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Differential proof of `dma330` against a real DMA-330: one case list, two executors.
+//!
+//! Each [`case::Case`] (programs built by `dma330`'s builder and generators, memory regions,
+//! steps, an oracle) runs on the reference [`model::ModelTarget`] (the `dma330` interpreter
+//! behind its register-level model) and on a [`hw::HwTarget`] (the `dma330` driver over the
+//! DMAC's mapped register window, completion and abort interrupts from the `uvdar_irq` kernel
+//! module). [`run::check`] judges each outcome by the case's oracle and then requires the two
+//! to agree on every step's report (completion registers or fault bits and PC), on the
+//! interrupts that arrived, and on every byte of the regions. Known differences of QEMU's
+//! model are declared per case ([`case::Divergence`]) and judged by their own oracle.
+//!
+//! The `dma-proof` binary runs the list; `tests/qemu/run-dma` runs it inside QEMU's
+//! `xilinx-zynq-a9` machine against QEMU's PL330 (docs/dma-proof.md).
+
+pub mod case;
+pub mod cases;
+pub mod error;
+pub mod faults;
+mod go;
+pub mod hw;
+pub mod model;
+pub mod outcome;
+pub mod run;
+pub mod target;
+
+pub use error::ProofError;
+
+/// The whole case list for a layout.
+pub fn all_cases(l: &cases::Layout) -> Result<Vec<case::Case>, ProofError> {
+    let mut v = cases::copies(l)?;
+    v.extend(cases::programs(l)?);
+    v.extend(faults::faults(l)?);
+    Ok(v)
+}
