@@ -380,3 +380,27 @@ fn write_program_uses_aligned_words() {
     assert_eq!(ram.read32(16).unwrap(), 0xffff_ffff);
     assert!(dma330::driver::write_program(&ram, 0xffc, &[0; 8]).is_err());
 }
+
+#[test]
+fn non_blocking_check_for_an_event_loop() {
+    let code = [
+        Insn::Wfe {
+            event: ev(3),
+            invalidate: false,
+        },
+        Insn::Wmb,
+        Insn::Sev { event: ev(2) },
+        Insn::End,
+    ];
+    let bytes: Vec<u8> = code.iter().flat_map(|i| i.to_bytes().unwrap()).collect();
+    let sim = sim_with(&bytes, Config::cyclone_v());
+    let d = Driver::probe(&sim).unwrap();
+    // SAFETY: the program touches no memory.
+    unsafe { d.start(ch(6), PROG, Some(ev(2))) }.unwrap();
+    assert_eq!(d.check(ch(6), ev(2)).unwrap(), None, "still waiting");
+    d.send_event(ev(3)).unwrap();
+    assert_eq!(sim.take_raised(), 1 << 2, "the dma2 line rose");
+    let st = d.check(ch(6), ev(2)).unwrap().expect("done");
+    assert_eq!(st.state, ThreadState::Stopped);
+    assert_eq!(d.check(ch(6), ev(2)).unwrap(), None, "event consumed");
+}

@@ -232,8 +232,25 @@ impl<B: RegisterBus> Driver<B> {
         }
     }
 
+    /// One non-blocking completion check, for an event loop that calls it when a "dmaN"
+    /// interrupt record arrives: `Err` if the channel faulted, `Some(status)` (event cleared)
+    /// once it signalled `event` and stopped, `None` while it is still running.
+    pub fn check(&self, ch: Channel, event: Event) -> Result<Option<ChannelStatus>, DmaError> {
+        self.check_event(event)?;
+        if let Some(e) = self.channel_fault(ch)? {
+            return Err(e);
+        }
+        let signalled = self.bus.read32(regs::INT_EVENT_RIS)? & event.mask() != 0;
+        let status = self.status(ch)?;
+        if signalled && status.state == ThreadState::Stopped {
+            self.bus.write32(regs::INTCLR, event.mask())?;
+            return Ok(Some(status));
+        }
+        Ok(None)
+    }
+
     /// Wait until `ch` has signalled `event` and stopped, or has faulted, or `timeout` passed.
-    /// Returns the final status; clears the event.
+    /// Returns the final status; clears the event. Blocks in `waiter` between checks.
     pub fn wait(
         &self,
         ch: Channel,
@@ -241,30 +258,24 @@ impl<B: RegisterBus> Driver<B> {
         waiter: &mut dyn EventWaiter,
         timeout: Duration,
     ) -> Result<ChannelStatus, DmaError> {
-        self.check_channel(ch)?;
-        self.check_event(event)?;
         let start = Instant::now();
         loop {
-            if let Some(e) = self.channel_fault(ch)? {
-                return Err(e);
-            }
-            let signalled = self.bus.read32(regs::INT_EVENT_RIS)? & event.mask() != 0;
-            let status = self.status(ch)?;
-            if signalled && status.state == ThreadState::Stopped {
-                self.bus.write32(regs::INTCLR, event.mask())?;
+            if let Some(status) = self.check(ch, event)? {
                 return Ok(status);
             }
             let waited = start.elapsed();
             if waited >= timeout {
+                let status = self.status(ch)?;
+                let (state, pc) = (status.state, status.pc);
                 return Err(DmaError::Timeout {
                     channel: ch.get(),
                     waited,
-                    state: status.state,
-                    pc: status.pc,
+                    state,
+                    pc,
                 });
             }
             // Once signalled, only DMAEND is left: poll instead of waiting for another event.
-            if !signalled {
+            if self.bus.read32(regs::INT_EVENT_RIS)? & event.mask() == 0 {
                 waiter
                     .wait_event(event, timeout - waited)
                     .map_err(|source| DmaError::Wait {
