@@ -1,0 +1,119 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Harness of the daemon integration tests: an in-process twin on the stepped clock, the daemon
+//! on a thread, a control client, and the frames the daemon processed.
+#![allow(dead_code, clippy::tests_outside_test_module)]
+
+use std::path::PathBuf;
+use std::sync::mpsc::{self, Receiver};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use serde_json::Value;
+use uvdar_hps::config::Config;
+use uvdar_hps::control::Client;
+use uvdar_hps::daemon::pipeline::Processed;
+use uvdar_hps::daemon::{DaemonError, RunSummary, StopHandle};
+use uvdar_hps::runner::{self, Setup, Target};
+use uvdar_hps::twin_env::TwinEnv;
+
+/// A running daemon over an in-process twin.
+pub struct Harness {
+    pub dir: tempfile::TempDir,
+    pub socket: PathBuf,
+    pub twin: TwinEnv,
+    pub stop: StopHandle,
+    pub frames: Receiver<Processed>,
+    pub thread: Option<JoinHandle<Result<RunSummary, DaemonError>>>,
+}
+
+impl Harness {
+    /// Start with `config` (recording directory and socket are put in a temp dir).
+    pub fn start(mut config: Config) -> Self {
+        let dir = tempfile::tempdir().unwrap();
+        let socket = dir.path().join("control.sock");
+        if config.recording.directory == Config::default().recording.directory {
+            config.recording.directory = dir.path().join("rec");
+        }
+        let (tx, frames) = mpsc::channel();
+        let setup = Setup {
+            config,
+            config_path: None,
+            socket: socket.clone(),
+            signals: false,
+            observer: Some(tx),
+        };
+        let prepared = runner::prepare(
+            setup,
+            Target::Twin {
+                seed: 7,
+                fast: true,
+            },
+        )
+        .unwrap();
+        let twin = prepared.twin.unwrap();
+        let stop = prepared.daemon.stop_handle();
+        let thread = std::thread::spawn(move || prepared.daemon.run());
+        Self {
+            dir,
+            socket,
+            twin,
+            stop,
+            frames,
+            thread: Some(thread),
+        }
+    }
+
+    /// Step the twin one frame at a time and wait for the daemon to process each.
+    pub fn run_frames(&self, n: u32) -> Vec<Processed> {
+        let mut out = Vec::new();
+        for _ in 0..n {
+            self.twin.handle.step(1).unwrap();
+            out.push(
+                self.frames
+                    .recv_timeout(Duration::from_secs(10))
+                    .expect("frame processed"),
+            );
+        }
+        out
+    }
+
+    /// Step without waiting for results (faults that suppress frames).
+    pub fn step(&self, n: u64) {
+        self.twin.handle.step(n).unwrap();
+    }
+
+    /// A connected client.
+    pub fn client(&self) -> Client {
+        Client::connect(&self.socket, Duration::from_secs(10)).unwrap()
+    }
+
+    /// One request.
+    pub fn call(&self, cmd: &str, args: Value) -> Result<Value, uvdar_hps::control::ClientError> {
+        self.client().call(cmd, args)
+    }
+
+    /// The status report.
+    pub fn status(&self) -> Value {
+        self.call("status", Value::Null).unwrap()
+    }
+
+    /// Stop the daemon and return its summary.
+    pub fn finish(mut self) -> RunSummary {
+        self.stop.stop();
+        self.thread.take().unwrap().join().unwrap().unwrap()
+    }
+}
+
+impl Drop for Harness {
+    fn drop(&mut self) {
+        if let Some(t) = self.thread.take() {
+            self.stop.stop();
+            let _ = t.join();
+        }
+    }
+}
+
+/// The built binary.
+pub fn binary() -> PathBuf {
+    PathBuf::from(env!("CARGO_BIN_EXE_uvdar-hps"))
+}
