@@ -70,8 +70,9 @@ pub fn words() -> Vec<u32> {
 
 /// The set in the upstream file format (`1,0,1,…` per line).
 pub fn text() -> String {
-    let mut out =
-        String::from("# uvdar-hps built-in set: 14 bits, 6-8 ones, runs <= 3, HD >= 3 over shifts\n");
+    let mut out = String::from(
+        "# uvdar-hps built-in set: 14 bits, 6-8 ones, runs <= 3, HD >= 3 over shifts\n",
+    );
     for w in words() {
         let bits: Vec<&str> = (0..LENGTH)
             .rev()
