@@ -36,13 +36,16 @@ pub mod engine;
 pub mod faults;
 pub mod frame;
 pub mod irq;
+mod layout;
 pub mod physmem;
 pub mod regfile;
 pub mod render;
 pub mod rng;
+mod runner;
 pub mod scene;
 pub mod sequences;
 pub mod source;
+pub mod truth;
 pub mod twin;
 
 pub use faults::Faults;

@@ -9,9 +9,11 @@
 //! its emitter id is that sequence's index — advancing one bit per frame from a random phase.
 
 use crate::frame::{Frame, HEIGHT, WIDTH};
+use crate::layout::{grid, place_drone, shuffle, Drone};
 use crate::render::Canvas;
 use crate::rng::Rng;
 use crate::sequences::Sequences;
+pub use crate::truth::{EmitterTruth, FrameTruth, ReflectionTruth};
 
 /// Errors of building a scene.
 #[derive(Debug, thiserror::Error)]
@@ -104,68 +106,6 @@ impl SceneConfig {
             noise_sigma: 2.0,
         }
     }
-}
-
-/// Ground truth of one LED in one frame.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EmitterTruth {
-    /// Emitter id = index of its sequence in the sequence set.
-    pub id: usize,
-    /// Index of the drone carrying it.
-    pub drone: usize,
-    /// Blob centre x (pixels).
-    pub x: f64,
-    /// Blob centre y (pixels).
-    pub y: f64,
-    /// The sequence bit of this frame (LED lit).
-    pub on: bool,
-    /// The centre lies inside the image.
-    pub in_image: bool,
-}
-
-impl EmitterTruth {
-    /// Lit and inside the image, i.e. drawn into the frame.
-    pub fn visible(&self) -> bool {
-        self.on && self.in_image
-    }
-}
-
-/// Ground truth of one reflection (a non-blinking bright spot) in one frame.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ReflectionTruth {
-    /// Centre x.
-    pub x: f64,
-    /// Centre y.
-    pub y: f64,
-    /// Drawn in this frame.
-    pub on: bool,
-    /// Flickers at random (else always on).
-    pub flickering: bool,
-}
-
-/// Ground truth of one frame.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FrameTruth {
-    /// Frame number (0-based).
-    pub frame: u64,
-    /// Every LED of the scene, lit or not.
-    pub emitters: Vec<EmitterTruth>,
-    /// Every reflection.
-    pub reflections: Vec<ReflectionTruth>,
-    /// Sun centre and radius, if the scene has one.
-    pub sun: Option<(f64, f64, f64)>,
-}
-
-#[derive(Debug, Clone)]
-struct Drone {
-    cx: f64,
-    cy: f64,
-    ax: f64,
-    ay: f64,
-    wx: f64,
-    wy: f64,
-    phx: f64,
-    phy: f64,
 }
 
 #[derive(Debug, Clone)]
@@ -323,15 +263,6 @@ impl Scene {
     }
 }
 
-impl Drone {
-    fn position(&self, t: f64) -> (f64, f64) {
-        (
-            self.cx + self.ax * (self.wx * t + self.phx).sin(),
-            self.cy + self.ay * (self.wy * t + self.phy).sin(),
-        )
-    }
-}
-
 fn validate(cfg: &SceneConfig) -> Result<(), SceneError> {
     let checks: [(&'static str, f64, bool, &'static str); 5] = [
         (
@@ -379,67 +310,6 @@ fn inside(x: f64, y: f64) -> bool {
     #[allow(clippy::cast_precision_loss)]
     let (w, h) = (WIDTH as f64, HEIGHT as f64);
     (0.0..w - 0.5).contains(&x) && (0.0..h - 0.5).contains(&y)
-}
-
-/// Cells (x0, y0, x1, y1) of a grid with at least `n` cells shaped like the image, first `n`.
-fn grid(n: usize) -> Vec<(f64, f64, f64, f64)> {
-    if n == 0 {
-        return Vec::new();
-    }
-    #[allow(clippy::cast_precision_loss)]
-    let want = (n as f64 * WIDTH as f64 / HEIGHT as f64).sqrt().ceil();
-    // `want` is a small positive integer (n ≤ 16).
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-    let cols = (want as usize).clamp(1, n);
-    let rows = n.div_ceil(cols);
-    #[allow(clippy::cast_precision_loss)]
-    let (cw, ch) = (WIDTH as f64 / cols as f64, HEIGHT as f64 / rows as f64);
-    (0..n)
-        .map(|k| {
-            #[allow(clippy::cast_precision_loss)]
-            let (c, r) = ((k % cols) as f64, (k / cols) as f64);
-            (c * cw, r * ch, (c + 1.0) * cw, (r + 1.0) * ch)
-        })
-        .collect()
-}
-
-/// A drone whose LEDs (within `r` of its centre) stay inside its cell with a 6 px margin.
-fn place_drone(cell: &(f64, f64, f64, f64), r: f64, max_speed: f64, rng: &mut Rng) -> Drone {
-    let (x0, y0, x1, y1) = *cell;
-    let margin = r + 6.0;
-    let half_w = ((x1 - x0) / 2.0 - margin).max(0.0);
-    let half_h = ((y1 - y0) / 2.0 - margin).max(0.0);
-    let ax = half_w * rng.range(0.3, 0.9);
-    let ay = half_h * rng.range(0.3, 0.9);
-    // Speed along x is at most ax·wx; split the speed budget between the axes.
-    let wx = if ax > 0.0 {
-        rng.range(0.4, 0.7) * max_speed / ax
-    } else {
-        0.0
-    };
-    let wy = if ay > 0.0 {
-        rng.range(0.4, 0.7) * max_speed / ay
-    } else {
-        0.0
-    };
-    Drone {
-        cx: (x0 + x1) / 2.0 + rng.range(-1.0, 1.0) * (half_w - ax),
-        cy: (y0 + y1) / 2.0 + rng.range(-1.0, 1.0) * (half_h - ay),
-        ax,
-        ay,
-        wx,
-        wy,
-        phx: rng.range(0.0, std::f64::consts::TAU),
-        phy: rng.range(0.0, std::f64::consts::TAU),
-    }
-}
-
-fn shuffle(v: &mut [usize], rng: &mut Rng) {
-    for i in (1..v.len()).rev() {
-        #[allow(clippy::cast_possible_truncation)]
-        let j = rng.below(i as u64 + 1) as usize;
-        v.swap(i, j);
-    }
 }
 
 fn noise_stream(frame: u64) -> u64 {

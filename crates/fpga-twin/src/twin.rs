@@ -3,22 +3,23 @@
 //! own thread; the [`TwinHandle`] gives tests and the daemon's in-process mode the ground
 //! truth, the fault hooks and, in stepped mode, the frame clock.
 
-use std::collections::{BTreeMap, VecDeque};
+use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::thread::JoinHandle;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-use fpga_regs::{map, regmap, MmioRegion};
+use fpga_regs::{map, MmioRegion};
 
 use crate::devroot::{Devroot, DevrootError};
 use crate::dmac::DmaModel;
 use crate::engine::{EngineError, Pipeline, TickReport};
-use crate::faults::{Faults, IrqFate};
-use crate::irq::{IrqLine, IrqServer, IrqStats};
+use crate::faults::Faults;
+use crate::irq::{IrqServer, IrqStats};
 use crate::physmem::PhysMem;
 use crate::regfile::RegFile;
+use crate::runner::{Core, Shared};
 use crate::scene::FrameTruth;
 use crate::source::FrameSource;
 
@@ -114,17 +115,6 @@ pub struct TwinStats {
     pub dma_steps: u64,
     /// Interrupt endpoint counters.
     pub irq: IrqStats,
-}
-
-#[derive(Debug, Default)]
-struct Shared {
-    faults: Faults,
-    truth: BTreeMap<u32, FrameTruth>,
-    last: Option<TickReport>,
-    steps_wanted: u64,
-    steps_done: u64,
-    stats: TwinStats,
-    failed: Option<String>,
 }
 
 /// Starts twins.
@@ -280,194 +270,4 @@ impl Drop for TwinHandle {
         // Errors were already recorded in `failure`; nothing more to report from drop.
         let _ = self.shutdown();
     }
-}
-
-struct Core {
-    pipeline: Pipeline,
-    dma: DmaModel,
-    irq: IrqServer,
-    source: FrameSource,
-    clock: Clock,
-    poll: Duration,
-    history: usize,
-    shared: Arc<(Mutex<Shared>, Condvar)>,
-    stop: Arc<AtomicBool>,
-    delayed: VecDeque<(Instant, IrqLine)>,
-    source_index: u64,
-}
-
-impl Core {
-    fn lock(&self) -> MutexGuard<'_, Shared> {
-        self.shared
-            .0
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner)
-    }
-
-    fn run(mut self) -> Result<(), TwinError> {
-        let res = self.run_loop();
-        if let Err(e) = &res {
-            let mut s = self.lock();
-            s.failed = Some(error_chain(e));
-            self.shared.1.notify_all();
-        }
-        res
-    }
-
-    fn run_loop(&mut self) -> Result<(), TwinError> {
-        let period = match self.clock {
-            Clock::RealTime { fps } if fps > 0.0 => Some(Duration::from_secs_f64(1.0 / fps)),
-            _ => None,
-        };
-        let mut next_tick = Instant::now() + period.unwrap_or_default();
-        while !self.stop.load(Ordering::Relaxed) {
-            self.service()?;
-            let due = match period {
-                Some(p) => {
-                    let now = Instant::now();
-                    if now >= next_tick {
-                        next_tick += p;
-                        if now > next_tick + p {
-                            // Far behind (a stopped debugger, an overloaded host): the camera
-                            // does not queue frames, so skip rather than burst.
-                            next_tick = now + p;
-                        }
-                        true
-                    } else {
-                        false
-                    }
-                }
-                None => {
-                    let s = self.lock();
-                    s.steps_done < s.steps_wanted
-                }
-            };
-            if due {
-                self.tick()?;
-                continue;
-            }
-            if period.is_none() {
-                let s = self.lock();
-                // Sleep until a step is asked for, waking at the poll interval for registers.
-                let _ = self.shared.1.wait_timeout(s, self.poll);
-            } else {
-                std::thread::sleep(self.poll);
-            }
-        }
-        Ok(())
-    }
-
-    /// Register reconciliation, DMA doorbell, delayed interrupts.
-    fn service(&mut self) -> Result<(), TwinError> {
-        self.pipeline.poll()?;
-        let raised = self.dma.poll()?;
-        for n in 0..8u8 {
-            if raised & (1 << n) != 0 {
-                self.raise(IrqLine::Dma(n))?;
-            }
-        }
-        let now = Instant::now();
-        while self.delayed.front().is_some_and(|&(t, _)| t <= now) {
-            if let Some((_, line)) = self.delayed.pop_front() {
-                self.irq.raise(line, false);
-            }
-        }
-        let dma_steps = self.dma.steps();
-        let irq = self.irq.stats();
-        let mut s = self.lock();
-        s.stats.dma_steps = dma_steps;
-        s.stats.irq = irq;
-        Ok(())
-    }
-
-    fn tick(&mut self) -> Result<(), TwinError> {
-        let stalled = self.lock().faults.take_stall();
-        if stalled {
-            let mut s = self.lock();
-            s.stats.ticks += 1;
-            s.stats.stalled += 1;
-            s.steps_done += 1;
-            self.shared.1.notify_all();
-            return Ok(());
-        }
-        let (corrupt, overflow) = {
-            let mut s = self.lock();
-            (s.faults.take_corrupt(), s.faults.take_overflow())
-        };
-        let k = self.source_index;
-        let source = &self.source;
-        let mut source_err = None;
-        let rep = self
-            .pipeline
-            .tick(corrupt, overflow, || match source.frame(k) {
-                Ok(sf) => Some((sf.frame, sf.truth)),
-                Err(e) => {
-                    source_err = Some(e);
-                    None
-                }
-            });
-        // The camera runs whether or not the pipeline takes its frames.
-        self.source_index += 1;
-        let rep = rep?;
-        for &line in &rep.irqs {
-            self.raise(line)?;
-        }
-        let mut s = self.lock();
-        s.stats.ticks += 1;
-        if let Some(e) = source_err {
-            s.failed.get_or_insert_with(|| error_chain(&e));
-        }
-        if let Some(n) = rep.frame {
-            s.stats.frames += 1;
-            s.stats.truncated += u64::from(rep.truncated);
-            if let Some(t) = &rep.truth {
-                s.truth.insert(n, t.clone());
-                while s.truth.len() > self.history {
-                    s.truth.pop_first();
-                }
-            }
-            s.last = Some(rep);
-        } else if rep.dropped {
-            s.stats.dropped += 1;
-        }
-        s.steps_done += 1;
-        self.shared.1.notify_all();
-        Ok(())
-    }
-
-    /// Raise one interrupt: FPGA sources follow IRQ_MASK (a disabled source latches in
-    /// IRQ_EDGE), then the armed faults decide its fate.
-    fn raise(&mut self, line: IrqLine) -> Result<(), TwinError> {
-        let bit = match line {
-            IrqLine::Frame => Some(regmap::irq::FRAME.mask()),
-            IrqLine::Detections => Some(regmap::irq::DETECTIONS.mask()),
-            IrqLine::Replay => Some(regmap::irq::REPLAY.mask()),
-            IrqLine::Dma(_) => None,
-        };
-        if let Some(bit) = bit {
-            if self.pipeline.regs_mut().irq_mask()? & bit == 0 {
-                self.pipeline.regs_mut().latch(bit)?;
-                return Ok(());
-            }
-        }
-        let fate = self.lock().faults.irq_fate(line);
-        match fate {
-            IrqFate::Deliver => self.irq.raise(line, false),
-            IrqFate::Lose => self.irq.raise(line, true),
-            IrqFate::Drop => {}
-            IrqFate::Delay(d) => self.delayed.push_back((Instant::now() + d, line)),
-        }
-        Ok(())
-    }
-}
-
-fn error_chain(e: &dyn std::error::Error) -> String {
-    let mut msg = e.to_string();
-    let mut src = e.source();
-    while let Some(s) = src {
-        msg.push_str(": ");
-        msg.push_str(&s.to_string());
-        src = s.source();
-    }
-    msg
 }
