@@ -2,21 +2,18 @@
 //! The detector: raster scan, ring tests, peak selection, sun clustering and filtering,
 //! bit-exact to the CPU reference (fast-reference §3–7).
 //!
-//! Speed comes from shortcuts that do not change the output (the naive oracle in
+//! Speed comes from three shortcuts that do not change the output (the naive oracle in
 //! `crate::naive` checks that on random images):
 //! * dark runs of a row (the common case: UV background) are skipped whole: 32-pixel chunks by
 //!   their vectorised maximum, or, on targets without SIMD, machine words by a SWAR test;
 //! * a centre closer than 3 px to the border can produce nothing (its radius-3 ring leaves the
 //!   image, and so does its radius-4 ring, which also rules out a sun pixel), and one at exactly
-//!   3 px can only be a radius-3 marker;
-//! * rings are tested by their minimum and maximum over fixed-size row windows, which gives the
-//!   reference's outcome without its sample order ([`crate::ring`] explains why);
+//!   3 px can only be a radius-3 marker, so ring samples need no bounds checks;
 //! * the per-pixel check marks are cleared by undoing the previous frame's marks instead of
 //!   clearing the whole image.
 
 use crate::config::DetectorConfig;
-use crate::pattern::{flat, INTERIOR};
-use crate::ring::{self, RING3_ROWS, RING4_ROWS};
+use crate::pattern::{flat, INTERIOR, RING3, RING4};
 use crate::sun::SunClusters;
 use crate::swar::AnyAbove;
 
@@ -98,6 +95,8 @@ pub struct Detector {
     config: DetectorConfig,
     width: usize,
     height: usize,
+    ring3: [isize; 16],
+    ring4: [isize; 24],
     interior: [isize; 23],
     check: Vec<bool>,
     marked: Vec<usize>,
@@ -115,6 +114,8 @@ impl Detector {
             config,
             width,
             height,
+            ring3: flat(&RING3, width),
+            ring4: flat(&RING4, width),
             interior: flat(&INTERIOR, width),
             check: vec![false; width * height],
             marked: Vec::new(),
@@ -235,24 +236,14 @@ impl Detector {
         }
         let v = i32::from(image[idx]);
         let diff = i32::from(self.config.threshold_diff);
-        let w = self.width;
-        // Order-free ring outcomes (see crate::ring): accept iff v - max >= diff; the sun flag
-        // survives a ring iff v - min < diff.
-        let Some((lo3, hi3)) = ring::min_max::<7>(image, idx, w, &RING3_ROWS) else {
-            return;
-        };
-        let mut accepted = v - i32::from(hi3) >= diff;
-        let mut sun = v > i32::from(self.config.threshold_sun) && v - i32::from(lo3) < diff;
-        let mut sun_pixel = false;
+        let mut sun = v > i32::from(self.config.threshold_sun);
+        let (mut accepted, _) = ring(image, idx, v, &self.ring3, diff, &mut sun);
+        let mut sun_count = 0;
         if !accepted && border >= 4 {
-            let Some((lo4, hi4)) = ring::min_max::<9>(image, idx, w, &RING4_ROWS) else {
-                return;
-            };
-            accepted = v - i32::from(hi4) >= diff;
-            sun = sun && v - i32::from(lo4) < diff;
-            sun_pixel = sun;
+            (accepted, sun_count) = ring(image, idx, v, &self.ring4, diff, &mut sun);
         }
         // Coordinates fit u16: the dimensions were checked in new().
+        let w = self.width;
         let point = |k: usize| Point {
             x: (k % w) as u16,
             y: (k / w) as u16,
@@ -260,7 +251,7 @@ impl Detector {
         if accepted {
             let peak = self.mark_interior(image, idx);
             out.raw_markers.push(point(peak));
-        } else if sun_pixel {
+        } else if sun && sun_count == RING4.len() {
             self.sun.add(point(idx));
         }
     }
@@ -283,6 +274,33 @@ impl Detector {
         }
         peak
     }
+}
+
+/// One ring test (fast-reference §4.5). Returns (accepted, sun_count); updates `sun`.
+#[inline(always)]
+fn ring<const N: usize>(
+    image: &[u8],
+    idx: usize,
+    v: i32,
+    offsets: &[isize; N],
+    diff: i32,
+    sun: &mut bool,
+) -> (bool, usize) {
+    let mut accepted = true;
+    let mut sun_count = 0;
+    for &o in offsets {
+        let d = v - i32::from(image[idx.wrapping_add_signed(o)]);
+        if d < diff {
+            accepted = false;
+            if !*sun {
+                break;
+            }
+            sun_count += 1;
+        } else {
+            *sun = false;
+        }
+    }
+    (accepted, sun_count)
 }
 
 #[cfg(test)]
