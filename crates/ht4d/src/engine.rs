@@ -169,19 +169,18 @@ impl Core {
         &self.results
     }
 
-    /// Bytes held by the shared state.
+    /// Bytes held by the shared state (capacities of every owned buffer).
     pub fn heap_bytes(&self) -> usize {
+        let sequences = self.config.sequences();
         self.masks.heap_bytes()
+            + self.tables.heap_bytes()
+            + self.matcher.heap_bytes()
             + self.acc.heap_bytes()
             + self.retriever.heap_bytes()
             + self.index.capacity()
             + self.results.tracks.capacity() * size_of::<Track>()
-            + self
-                .config
-                .sequences()
-                .iter()
-                .map(|s| s.capacity() * 2)
-                .sum::<usize>()
+            + sequences.iter().map(Vec::capacity).sum::<usize>()
+            + sequences.len() * size_of::<Vec<bool>>()
     }
 }
 

@@ -38,6 +38,12 @@ impl Matcher {
         }
     }
 
+    /// Heap bytes held by the extended sequences.
+    pub fn heap_bytes(&self) -> usize {
+        self.extended.iter().map(Vec::capacity).sum::<usize>()
+            + self.extended.capacity() * size_of::<Vec<bool>>()
+    }
+
     /// Index of the first matching sequence, or `None` (upstream −1).
     ///
     /// An empty signal matches sequence 0 (quirk 5).

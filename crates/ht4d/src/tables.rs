@@ -78,6 +78,22 @@ impl Tables {
     }
 }
 
+impl Tables {
+    /// Heap bytes held by the tables.
+    pub fn heap_bytes(&self) -> usize {
+        [
+            &self.cot,
+            &self.pitch_vals,
+            &self.cot_set_min,
+            &self.cot_set_max,
+            &self.yaw_vals,
+        ]
+        .iter()
+        .map(|v| v.capacity() * size_of::<f64>())
+        .sum()
+    }
+}
+
 /// Signed angle difference wrapped to [−π, π): `mod2(a − b + π, 2π) − π` with
 /// `mod2(u, n) = u − floor(u/n)·n`, exactly as the reference evaluates it.
 pub fn ang_diff(a: f64, b: f64) -> f64 {

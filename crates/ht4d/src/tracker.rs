@@ -296,8 +296,10 @@ impl Tracker {
 /// Add one vote per encoded offset of `run` (a pair's mask row, already clipped to the image)
 /// and keep each pixel's maximum key up to date. `base_key` is the row epoch `B`.
 ///
-/// Kept apart so the row buffers are distinct slices the optimiser need not reload.
-#[inline(always)]
+/// Kept out of line on purpose: inlined into the row loop, the loop's many live values pushed
+/// this loop's operands onto the stack (28 instead of 21 armv7 instructions per vote); the call
+/// costs a few instructions per mask row.
+#[inline(never)]
 fn vote_run(
     run: &[u32],
     base: isize,
