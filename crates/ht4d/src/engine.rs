@@ -180,7 +180,7 @@ impl Core {
             + self.index.capacity()
             + self.results.tracks.capacity() * size_of::<Track>()
             + sequences.iter().map(Vec::capacity).sum::<usize>()
-            + sequences.len() * size_of::<Vec<bool>>()
+            + size_of_val(sequences)
     }
 }
 
