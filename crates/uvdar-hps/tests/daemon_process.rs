@@ -197,6 +197,53 @@ mod tests {
     }
 
     #[test]
+    fn systemd_gets_ready_status_and_watchdog_pings() {
+        use std::os::unix::net::UnixDatagram;
+        let dir = tempfile::tempdir().unwrap();
+        let notify = dir.path().join("notify.sock");
+        let sd = UnixDatagram::bind(&notify).unwrap();
+        sd.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
+        let socket = dir.path().join("c.sock");
+        let mut child = Command::new(binary())
+            .args(["run", "--twin", "--control-socket"])
+            .arg(&socket)
+            .env("NOTIFY_SOCKET", &notify)
+            .env("WATCHDOG_USEC", "400000")
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let mut seen = String::new();
+        let mut buf = [0u8; 512];
+        let deadline = Instant::now() + Duration::from_secs(20);
+        while !(seen.contains("READY=1") && seen.matches("WATCHDOG=1").count() >= 2) {
+            assert!(Instant::now() < deadline, "got only {seen:?}");
+            let n = sd.recv(&mut buf).unwrap();
+            seen.push_str(&String::from_utf8_lossy(&buf[..n]));
+            seen.push('\n');
+        }
+        assert!(
+            seen.contains("STATUS=starting: waiting for the first frame"),
+            "{seen}"
+        );
+        assert!(seen.contains("STATUS=running"), "{seen}");
+        // READY comes only after frames flow: the first STATUS line precedes it.
+        assert!(
+            seen.find("STATUS=starting").unwrap() < seen.find("READY=1").unwrap(),
+            "{seen}"
+        );
+        kill(Pid::from_raw(child.id() as i32), Signal::SIGTERM).unwrap();
+        assert_eq!(child.wait().unwrap().code(), Some(0));
+        let mut rest = String::new();
+        sd.set_read_timeout(Some(Duration::from_millis(500)))
+            .unwrap();
+        while let Ok(n) = sd.recv(&mut buf) {
+            rest.push_str(&String::from_utf8_lossy(&buf[..n]));
+        }
+        assert!(rest.contains("STOPPING=1"), "{rest}");
+    }
+
+    #[test]
     fn config_check_reports_line_and_column() {
         let dir = tempfile::tempdir().unwrap();
         let good = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/uvdar.toml");

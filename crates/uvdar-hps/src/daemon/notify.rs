@@ -44,6 +44,17 @@ impl Notifier {
         }
     }
 
+    /// A notifier with a given watchdog interval (tests; production reads the environment).
+    pub fn with_watchdog(watchdog: Option<Duration>) -> Self {
+        Self {
+            ready_sent: false,
+            last_status: String::new(),
+            watchdog,
+            last_ping: None,
+            pings: 0,
+        }
+    }
+
     /// Tell systemd we are ready (once).
     pub fn ready(&mut self) {
         if !self.ready_sent {
@@ -109,5 +120,36 @@ impl Notifier {
 fn send(states: &[NotifyState<'_>]) {
     if let Err(e) = sd_notify::notify(states) {
         tracing::debug!(error = %e, "sd_notify failed");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn watchdog_is_fed_only_while_healthy_and_at_half_the_interval() {
+        let t0 = Instant::now();
+        let mut n = Notifier::with_watchdog(Some(Duration::from_secs(2)));
+        n.tick(t0, false);
+        assert_eq!(n.pings(), 0, "no ping while degraded");
+        n.tick(t0, true);
+        assert_eq!(n.pings(), 1);
+        n.tick(t0 + Duration::from_millis(500), true);
+        assert_eq!(n.pings(), 1, "not due before half the interval");
+        assert_eq!(n.next_tick(t0), Some(t0 + Duration::from_secs(1)));
+        n.tick(t0 + Duration::from_secs(1), true);
+        assert_eq!(n.pings(), 2);
+        n.tick(t0 + Duration::from_secs(5), false);
+        assert_eq!(n.pings(), 2, "a stalled pipeline is not pinged");
+    }
+
+    #[test]
+    fn without_a_watchdog_nothing_is_sent() {
+        let mut n = Notifier::with_watchdog(None);
+        n.tick(Instant::now(), true);
+        assert_eq!((n.pings(), n.next_tick(Instant::now())), (0, None));
+        n.ready();
+        assert!(n.is_ready());
     }
 }
