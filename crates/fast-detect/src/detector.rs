@@ -14,6 +14,7 @@
 
 use crate::config::DetectorConfig;
 use crate::pattern::{flat, INTERIOR, RING3, RING4};
+use crate::ring;
 use crate::sun::SunClusters;
 use crate::swar::AnyAbove;
 
@@ -236,37 +237,75 @@ impl Detector {
         }
         let v = i32::from(image[idx]);
         let diff = i32::from(self.config.threshold_diff);
-        let mut sun = v > i32::from(self.config.threshold_sun);
-        let (mut accepted, _) = ring(image, idx, v, &self.ring3, diff, &mut sun);
-        let mut sun_count = 0;
-        if !accepted && border >= 4 {
-            (accepted, sun_count) = ring(image, idx, v, &self.ring4, diff, &mut sun);
-        }
-        // Coordinates fit u16: the dimensions were checked in new().
-        let w = self.width;
-        let point = |k: usize| Point {
-            x: (k % w) as u16,
-            y: (k / w) as u16,
+        let sun_candidate = v > i32::from(self.config.threshold_sun);
+        let (accepted, sun_pixel) = if sun_candidate {
+            self.rings_of_sun_candidate(image, idx, v, diff, border)
+        } else {
+            // Not a sun candidate: the ordered walk exits at the first failing sample.
+            let mut sun = false;
+            let (mut accepted, _) = ring(image, idx, v, &self.ring3, diff, &mut sun);
+            if !accepted && border >= 4 {
+                (accepted, _) = ring(image, idx, v, &self.ring4, diff, &mut sun);
+            }
+            (accepted, false)
         };
+        // Coordinates fit u16 (dimensions checked in new()); they are built from (i, j) rather
+        // than from the flat index because the Cortex-A9 has no hardware divider.
         if accepted {
-            let peak = self.mark_interior(image, idx);
-            out.raw_markers.push(point(peak));
-        } else if sun && sun_count == RING4.len() {
-            self.sun.add(point(idx));
+            let (dx, dy) = INTERIOR[self.mark_interior(image, idx)];
+            let at = |c: usize, d: i32| c.wrapping_add_signed(d as isize) as u16;
+            out.raw_markers.push(Point {
+                x: at(i, dx),
+                y: at(j, dy),
+            });
+        } else if sun_pixel {
+            self.sun.add(Point {
+                x: i as u16,
+                y: j as u16,
+            });
         }
     }
 
+    /// Ring outcomes (accepted, sun pixel) of a sun candidate, from ring minima and maxima
+    /// ([`crate::ring`] explains why this equals the reference's ordered walk).
+    fn rings_of_sun_candidate(
+        &self,
+        image: &[u8],
+        idx: usize,
+        v: i32,
+        diff: i32,
+        border: usize,
+    ) -> (bool, bool) {
+        let Some((lo3, hi3)) = ring::ring3(image, idx, self.width) else {
+            return (false, false);
+        };
+        if v - i32::from(hi3) >= diff {
+            return (true, false);
+        }
+        if border < 4 {
+            return (false, false);
+        }
+        let sun = v - i32::from(lo3) < diff;
+        let Some((lo4, hi4)) = ring::ring4(image, idx, self.width) else {
+            return (false, false);
+        };
+        let accepted = v - i32::from(hi4) >= diff;
+        (accepted, !accepted && sun && v - i32::from(lo4) < diff)
+    }
+
     /// Pick the brightest unmarked interior pixel (first wins ties) and mark the unmarked ones.
+    /// Returns the peak's position in [`INTERIOR`].
     fn mark_interior(&mut self, image: &[u8], idx: usize) -> usize {
-        let (mut best, mut peak) = (0u8, idx);
-        for &o in &self.interior {
+        // The centre (INTERIOR[0]) is unmarked and above the threshold, so it is the fallback.
+        let (mut best, mut peak) = (0u8, 0);
+        for (n, &o) in self.interior.iter().enumerate() {
             // A ring-accepted centre is >= 3 px from every border, and the interior spans
             // dx -3..=3, dy 0..=3, so every interior sample is inside the image.
             let k = idx.wrapping_add_signed(o);
             if !self.check[k] {
                 if image[k] > best {
                     best = image[k];
-                    peak = k;
+                    peak = n;
                 }
                 self.check[k] = true;
                 self.marked.push(k);

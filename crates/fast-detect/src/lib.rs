@@ -26,6 +26,7 @@ mod detector;
 #[cfg(test)]
 mod naive;
 pub mod pattern;
+mod ring;
 
 pub mod sun;
 mod swar;

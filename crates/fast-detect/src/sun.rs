@@ -19,35 +19,68 @@ fn closer_than(a: Point, b: Point, r: u16) -> bool {
     dx < r && dy < r && u32::from(dx).pow(2) + u32::from(dy).pow(2) < u32::from(r).pow(2)
 }
 
+/// One coordinate of a cluster: the sum of its pixels' coordinates kept as
+/// `quotient · count + remainder` (0 ≤ remainder < count), so the truncated centroid
+/// (`quotient`) is updated without a division (the Cortex-A9 has no hardware divider).
+#[derive(Debug, Clone, Copy)]
+struct Axis {
+    quotient: i64,
+    remainder: i64,
+}
+
+impl Axis {
+    fn new(v: u16) -> Self {
+        Self {
+            quotient: v.into(),
+            remainder: 0,
+        }
+    }
+
+    /// Add `v` to a cluster that now has `count` members. `v` is within 20 of the old centroid
+    /// (the cluster radius), so the loops below run at most a few times.
+    fn add(&mut self, v: u16, count: i64) {
+        // New sum − quotient·count = remainder + v − quotient.
+        let mut t = self.remainder + i64::from(v) - self.quotient;
+        while t >= count {
+            t -= count;
+            self.quotient += 1;
+        }
+        while t < 0 {
+            t += count;
+            self.quotient -= 1;
+        }
+        self.remainder = t;
+    }
+}
+
 #[derive(Debug, Clone, Copy)]
 struct Cluster {
-    sum_x: u64,
-    sum_y: u64,
-    count: u64,
-    /// The centroid, cached: sun discs send thousands of pixels past every cluster, and the
-    /// Cortex-A9 has no hardware divider.
-    centroid: Point,
+    x: Axis,
+    y: Axis,
+    count: i64,
 }
 
 impl Cluster {
     fn new(p: Point) -> Self {
         Self {
-            sum_x: p.x.into(),
-            sum_y: p.y.into(),
+            x: Axis::new(p.x),
+            y: Axis::new(p.y),
             count: 1,
-            centroid: p,
         }
     }
 
     fn add(&mut self, p: Point) {
-        self.sum_x += u64::from(p.x);
-        self.sum_y += u64::from(p.y);
         self.count += 1;
-        // Truncating division, as the reference; the centroid of in-image points fits u16.
-        self.centroid = Point {
-            x: (self.sum_x / self.count) as u16,
-            y: (self.sum_y / self.count) as u16,
-        };
+        self.x.add(p.x, self.count);
+        self.y.add(p.y, self.count);
+    }
+
+    /// The truncated centroid (sum div count); it lies inside the image, so it fits u16.
+    fn centroid(&self) -> Point {
+        Point {
+            x: self.x.quotient as u16,
+            y: self.y.quotient as u16,
+        }
     }
 }
 
@@ -69,7 +102,7 @@ impl SunClusters {
         match self
             .clusters
             .iter_mut()
-            .find(|c| closer_than(p, c.centroid, CLUSTER_RADIUS))
+            .find(|c| closer_than(p, c.centroid(), CLUSTER_RADIUS))
         {
             Some(c) => c.add(p),
             None => self.clusters.push(Cluster::new(p)),
@@ -81,7 +114,7 @@ impl SunClusters {
     /// The reference updates its sun-point list entry whenever a cluster grows; the final list
     /// is therefore the clusters' final centroids.
     pub fn points_into(&self, out: &mut Vec<Point>) {
-        out.extend(self.clusters.iter().map(|c| c.centroid));
+        out.extend(self.clusters.iter().map(Cluster::centroid));
     }
 }
 
@@ -109,6 +142,28 @@ mod tests {
         let mut out = Vec::new();
         c.points_into(&mut out);
         assert_eq!(out, vec![p(106, 100), p(126, 100)]);
+    }
+
+    #[test]
+    fn division_free_centroid_equals_truncating_division() {
+        // Random walks of points within 20 px of the running centroid, as clustering feeds it.
+        let mut seed = 7u32;
+        for _ in 0..200 {
+            let mut c = Cluster::new(p(300, 200));
+            let (mut sx, mut sy, mut n) = (300u64, 200u64, 1u64);
+            for _ in 0..300 {
+                seed = seed.wrapping_mul(1_103_515_245).wrapping_add(12345);
+                let cen = c.centroid();
+                let dx = (seed >> 16) % 39;
+                let dy = (seed >> 8) % 39;
+                let q = p(cen.x + dx as u16 - 19, cen.y + dy as u16 - 19);
+                c.add(q);
+                sx += u64::from(q.x);
+                sy += u64::from(q.y);
+                n += 1;
+                assert_eq!(c.centroid(), p((sx / n) as u16, (sy / n) as u16));
+            }
+        }
     }
 
     #[test]
