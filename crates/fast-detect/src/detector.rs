@@ -27,7 +27,8 @@ const SWAR_CHUNK: usize = 64;
 struct Scan;
 
 impl Scan {
-    /// The SWAR scan where the byte-wise maximum would not vectorise.
+    /// The lean variant (SWAR scan, min/max rings for sun candidates) for targets without an
+    /// enabled SIMD unit, where the byte-wise maximum and the ordered ring walk compile poorly.
     const NATIVE_SWAR: bool = !cfg!(any(
         target_arch = "x86_64",
         target_arch = "aarch64",
@@ -211,7 +212,7 @@ impl Detector {
                 }
                 for (k, &v) in chunk.iter().enumerate() {
                     if v > t {
-                        self.pixel(image, mask, c * step + k, j, out);
+                        self.pixel::<SWAR>(image, mask, c * step + k, j, out);
                     }
                 }
             }
@@ -219,7 +220,7 @@ impl Detector {
     }
 
     /// Examine the centre (i, j), known to be above the threshold.
-    fn pixel(
+    fn pixel<const SWAR: bool>(
         &mut self,
         image: &[u8],
         mask: Option<&[u8]>,
@@ -238,16 +239,17 @@ impl Detector {
         let v = i32::from(image[idx]);
         let diff = i32::from(self.config.threshold_diff);
         let sun_candidate = v > i32::from(self.config.threshold_sun);
-        let (accepted, sun_pixel) = if sun_candidate {
+        let (accepted, sun_pixel) = if sun_candidate && SWAR {
             self.rings_of_sun_candidate(image, idx, v, diff, border)
         } else {
-            // Not a sun candidate: the ordered walk exits at the first failing sample.
-            let mut sun = false;
+            // The reference's ordered walk with its early exits.
+            let mut sun = sun_candidate;
             let (mut accepted, _) = ring(image, idx, v, &self.ring3, diff, &mut sun);
+            let mut sun_count = 0;
             if !accepted && border >= 4 {
-                (accepted, _) = ring(image, idx, v, &self.ring4, diff, &mut sun);
+                (accepted, sun_count) = ring(image, idx, v, &self.ring4, diff, &mut sun);
             }
-            (accepted, false)
+            (accepted, !accepted && sun && sun_count == RING4.len())
         };
         // Coordinates fit u16 (dimensions checked in new()); they are built from (i, j) rather
         // than from the flat index because the Cortex-A9 has no hardware divider.
