@@ -312,11 +312,8 @@ impl PostProcessor {
         }
         self.sun_clusters.clear();
         for &p in &self.sun_raw {
-            match self
-                .sun_clusters
-                .iter()
-                .position(|c| p.closer_than(c.truncated(), r))
-            {
+            // `out[i]` is cluster i's current truncated centroid: no division per comparison.
+            match out.iter().position(|&c| p.closer_than(c, r)) {
                 Some(i) => {
                     self.sun_clusters[i].add(p);
                     out[i] = self.sun_clusters[i].truncated();
