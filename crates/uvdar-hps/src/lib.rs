@@ -3,7 +3,8 @@
 //!
 //! The binary is a thin layer over this library: [`cli`] parses the command line and dispatches
 //! to one module per subcommand under [`commands`].
-#![forbid(unsafe_code)]
+// `unsafe` is denied (workspace lints) except in `hw::dma`, which starts the DMA-330.
+#![deny(unsafe_code)]
 
 pub mod cli;
 pub mod commands;

@@ -249,6 +249,35 @@ mod tests {
     }
 
     #[test]
+    fn a_dma_fault_is_counted_and_recovered() {
+        use uvdar_hps::hw::Layout;
+        let h = Harness::start(Config::default());
+        h.run_frames(10);
+        assert_eq!(h.status()["dma_faults"], 0);
+        // Break the microcode of ring slot 0 (0xFF is no DMA-330 opcode): every copy into
+        // that slot faults; the daemon kills the channel and the next frame's copy works.
+        let layout = Layout::new(Config::default().pipeline.ring_slots);
+        let mem = fpga_regs::MmioRegion::open_with(
+            h.twin.devroot.join("mem"),
+            0x3000_0000 + layout.code_offset() as u64,
+            4096,
+            fpga_regs::Caching::Cached,
+        )
+        .unwrap();
+        mem.write_words(0, &[0xFFFF_FFFF; 8]).unwrap();
+        let until = std::time::Instant::now() + Duration::from_millis(700);
+        while std::time::Instant::now() < until {
+            h.run_frames(1);
+        }
+        let s = h.status();
+        assert!(s["dma_faults"].as_u64().unwrap() >= 1, "{s}");
+        assert_eq!(
+            s["state"], "running",
+            "copies into the other slots go on: {s}"
+        );
+    }
+
+    #[test]
     fn detection_overflow_and_lost_records_are_reported() {
         let h = Harness::start(Config::default());
         h.run_frames(5);

@@ -10,6 +10,7 @@
 //! Start-up refuses, with a message naming the device, a missing node, missing permissions, a
 //! bitstream that is not the UVDAR design, and a u-dma-buf too small for the rings.
 
+mod dma;
 mod layout;
 mod udmabuf;
 
@@ -67,6 +68,8 @@ impl DevicePaths {
 const FRAME_LINE: &str = "frame";
 const DET_LINE: &str = "detections";
 const REPLAY_LINE: &str = "replay";
+/// DMA-330 event 0: completion of a frame copy.
+const DMA_LINE: &str = "dma0";
 /// Reads of the interrupt endpoint per `ready` call (each returns what is queued, up to the
 /// buffer's capacity).
 const MAX_BATCHES: usize = 4;
@@ -88,6 +91,9 @@ pub struct HwBackend {
     next_slot: usize,
     fpga_dropped: u64,
     source: VideoSource,
+    /// DMA-330 frame copies; `None`: CPU copy (no `dma0` line or no DMAC).
+    dma: Option<dma::FrameDma>,
+    dma_line: Option<u32>,
 }
 
 fn open_err(path: &Path, e: impl std::fmt::Display) -> BackendError {
@@ -157,6 +163,18 @@ impl HwBackend {
             });
         }
         let buf = UdmaBuf::open(&paths.mem, &paths.udmabuf_attrs, phys, layout.total())?;
+        let dma_line = irq.line(DMA_LINE).ok().map(|l| l.index);
+        let dma = match dma_line.map(|_| dma::FrameDma::open(&paths.mem, &buf, &layout)) {
+            Some(Ok(d)) => Some(d),
+            Some(Err(e)) => {
+                tracing::warn!(error = %e, "DMA-330 unavailable, frames are copied by the CPU");
+                None
+            }
+            None => {
+                tracing::warn!("no dma0 interrupt line, frames are copied by the CPU");
+                None
+            }
+        };
         let mut hw = Self {
             irq,
             names,
@@ -172,6 +190,8 @@ impl HwBackend {
             next_slot: 0,
             fpga_dropped: 0,
             source: VideoSource::Camera,
+            dma,
+            dma_line,
         };
         hw.start()?;
         Ok(hw)
@@ -204,10 +224,24 @@ impl HwBackend {
     fn on_frame(&mut self, out: &mut Vec<HwEvent>) -> Result<(), BackendError> {
         let frame = self.fpga.bram_frame().map_err(bus)?;
         self.fpga.ack_irq(IrqSet::FRAME).map_err(bus)?;
-        // CPU copy from the BRAM window into the ring (the DMA-330 path is not wired yet,
-        // see docs/daemon.md): ~7 ms per frame at the measured 51 MB/s of the H2F bridge.
         let slot = self.next_slot;
-        self.next_slot = (self.next_slot + 1) % self.layout.slots();
+        if let Some(d) = self.dma.as_mut() {
+            match d.start(frame, slot) {
+                Ok(true) => self.next_slot = (slot + 1) % self.layout.slots(),
+                Ok(false) => out.push(HwEvent::FrameSkipped { frame }),
+                Err(e) => {
+                    d.stop();
+                    out.push(HwEvent::DmaFault {
+                        message: e.to_string(),
+                    });
+                    out.push(HwEvent::FrameSkipped { frame });
+                }
+            }
+            return Ok(());
+        }
+        // CPU copy from the BRAM window (without a DMAC): ~7 ms per frame at the measured
+        // 51 MB/s of the H2F bridge under Linux (platform.md §G.2).
+        self.next_slot = (slot + 1) % self.layout.slots();
         let mut px = vec![0u8; map::FRAME_BYTES];
         self.bram
             .read_bytes(0, &mut px)
@@ -215,6 +249,25 @@ impl HwBackend {
         self.buf.write(self.layout.slot_offset(slot), &px)?;
         out.push(HwEvent::Frame { frame, slot });
         Ok(())
+    }
+
+    fn on_dma(&mut self, out: &mut Vec<HwEvent>) {
+        let Some(d) = self.dma.as_mut() else { return };
+        match d.complete() {
+            dma::Completion::Done(job) => {
+                self.buf
+                    .sync_for_cpu(self.layout.slot_offset(job.slot), map::FRAME_BYTES);
+                out.push(HwEvent::Frame {
+                    frame: job.frame,
+                    slot: job.slot,
+                });
+            }
+            dma::Completion::Fault(job, message) => {
+                out.push(HwEvent::DmaFault { message });
+                out.push(HwEvent::FrameSkipped { frame: job.frame });
+            }
+            dma::Completion::Running | dma::Completion::Idle => {}
+        }
     }
 
     fn on_detections(&mut self, ts: u64, out: &mut Vec<HwEvent>) -> Result<(), BackendError> {
@@ -283,6 +336,8 @@ impl Backend for HwBackend {
                     self.on_frame(out)?;
                 } else if ev.line == self.lines[1] {
                     self.on_detections(ev.timestamp_ns, out)?;
+                } else if Some(ev.line) == self.dma_line {
+                    self.on_dma(out);
                 } else if ev.line == self.lines[2] {
                     let frame = self.fpga.replay_done().map_err(bus)?;
                     self.fpga.ack_irq(IrqSet::REPLAY).map_err(bus)?;
@@ -363,7 +418,23 @@ impl Backend for HwBackend {
         self.fpga.submit_replay_frame(frame).map_err(bus)
     }
 
+    fn poll_interval(&self) -> Option<Duration> {
+        // A lost dma0 record must not wedge the copies: check a busy channel now and then.
+        self.dma
+            .as_ref()
+            .filter(|d| d.busy())
+            .map(|_| Duration::from_millis(20))
+    }
+
+    fn poll(&mut self, out: &mut Vec<HwEvent>) -> Result<(), BackendError> {
+        self.on_dma(out);
+        Ok(())
+    }
+
     fn stop(&mut self) {
+        if let Some(d) = self.dma.as_mut() {
+            d.stop();
+        }
         self.fpga_dropped = self.fpga_dropped();
         if let Err(e) = self.fpga.set_control(Control::default()) {
             tracing::warn!(error = %e, "cannot stop the fpga pipeline");

@@ -66,6 +66,11 @@ impl UdmaBuf {
         })
     }
 
+    /// The mapping as a register bus (for writing DMA microcode).
+    pub fn bus(&self) -> &dyn fpga_regs::RegisterBus {
+        &self.map
+    }
+
     /// Physical address of byte 0.
     pub fn phys(&self) -> u64 {
         self.phys
