@@ -1,9 +1,10 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! Camera frame sources of the twin: the synthetic scene, a folder of PNG frames, or black.
+//! Camera frame sources of the twin: the synthetic scene, a folder of PNG frames, the images
+//! of an MCAP recording, or black.
 
 use std::path::{Path, PathBuf};
 
-use crate::frame::{Frame, FrameError};
+use crate::frame::{Frame, FrameError, HEIGHT, WIDTH};
 use crate::scene::{FrameTruth, Scene};
 
 /// Errors of a frame source.
@@ -27,6 +28,35 @@ pub enum SourceError {
     /// A frame file is unusable.
     #[error("bad frame file")]
     Frame(#[from] FrameError),
+    /// An MCAP recording could not be read.
+    #[error("cannot read recording {path}")]
+    Mcap {
+        /// The file.
+        path: PathBuf,
+        /// The reader's error.
+        #[source]
+        source: uvdar_record::read::ReadError,
+    },
+    /// An image of the recording is not 752×480 mono8.
+    #[error("image {index} of {path} is {width}x{height} {encoding}, expected 752x480 mono8")]
+    McapImage {
+        /// The file.
+        path: PathBuf,
+        /// Index of the image in the recording.
+        index: usize,
+        /// Its width.
+        width: u32,
+        /// Its height.
+        height: u32,
+        /// Its encoding.
+        encoding: String,
+    },
+    /// The recording holds no image.
+    #[error("recording {path} holds no image on its image channel")]
+    NoImages {
+        /// The file.
+        path: PathBuf,
+    },
 }
 
 /// One camera frame and, for synthetic scenes, its ground truth.
@@ -45,6 +75,8 @@ pub enum FrameSource {
     Scene(Box<Scene>),
     /// PNG files of a folder in file-name order, looping.
     Pngs(Vec<PathBuf>),
+    /// Frames held in memory (an MCAP recording's images), in order, looping.
+    Frames(Vec<Frame>),
     /// All-black frames (no detections).
     Black,
 }
@@ -72,6 +104,55 @@ impl FrameSource {
         Ok(Self::Pngs(files))
     }
 
+    /// A source replaying the images of an MCAP recording written by `uvdar-record` (its
+    /// `foxglove.RawImage` channel), in file order, looping. At most `max_frames` images are
+    /// kept in memory (360 960 bytes each); later ones are ignored.
+    pub fn mcap(path: &Path, max_frames: usize) -> Result<Self, SourceError> {
+        let rec =
+            uvdar_record::read::Recording::open(path).map_err(|source| SourceError::Mcap {
+                path: path.to_owned(),
+                source,
+            })?;
+        let mut frames = Vec::new();
+        let mut bad = None;
+        let mut index = 0;
+        let scan = rec.frames(|f| {
+            let Some(img) = f.image else { return Ok(()) };
+            let ok = img.width as usize == WIDTH
+                && img.height as usize == HEIGHT
+                && img.encoding == "mono8"
+                && img.step as usize == WIDTH;
+            if !ok && bad.is_none() {
+                bad = Some(SourceError::McapImage {
+                    path: path.to_owned(),
+                    index,
+                    width: img.width,
+                    height: img.height,
+                    encoding: img.encoding.clone(),
+                });
+            }
+            if ok && bad.is_none() && frames.len() < max_frames {
+                // Size checked just above.
+                frames.extend(Frame::new(img.data).ok());
+            }
+            index += 1;
+            Ok(())
+        });
+        scan.map_err(|source| SourceError::Mcap {
+            path: path.to_owned(),
+            source,
+        })?;
+        if let Some(e) = bad {
+            return Err(e);
+        }
+        if frames.is_empty() {
+            return Err(SourceError::NoImages {
+                path: path.to_owned(),
+            });
+        }
+        Ok(Self::Frames(frames))
+    }
+
     /// Frame number `k` of the source.
     pub fn frame(&self, k: u64) -> Result<SourceFrame, SourceError> {
         match self {
@@ -90,6 +171,13 @@ impl FrameSource {
                     frame: Frame::load_png(&files[i])?,
                     truth: None,
                 })
+            }
+            FrameSource::Frames(frames) => {
+                // k mod len < len, a usize.
+                #[allow(clippy::cast_possible_truncation)]
+                let i = (k % frames.len().max(1) as u64) as usize;
+                let frame = frames.get(i).cloned().unwrap_or_else(Frame::black);
+                Ok(SourceFrame { frame, truth: None })
             }
             FrameSource::Black => Ok(SourceFrame {
                 frame: Frame::black(),

@@ -5,7 +5,8 @@
 //! `DIR/uvdar-irq.sock`, then models the FPGA at a real-time frame clock until SIGINT/SIGTERM
 //! (or `--frames`). A daemon started with `run --devroot DIR` drives it exactly as it drives
 //! the board. The camera is a synthetic scene (seeded; the built-in sequence set unless
-//! `--sequences` is given) or a folder of PNG frames (`--pngs`).
+//! `--sequences` is given), a folder of PNG frames (`--pngs`) or the images of an MCAP
+//! recording (`--mcap`).
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -43,6 +44,12 @@ pub struct TwinArgs {
     /// Replay the PNG frames of this folder (752×480 grey, name order, looping) as the camera.
     #[arg(long, value_name = "DIR", conflicts_with_all = ["sequences", "sun"])]
     pub pngs: Option<PathBuf>,
+    /// Replay the image channel of an MCAP recording (uvdar-record's) as the camera.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["pngs", "sequences", "sun"])]
+    pub mcap: Option<PathBuf>,
+    /// With --mcap: images kept in memory (360 960 bytes each); later ones are ignored.
+    #[arg(long, value_name = "N", default_value_t = 600)]
+    pub mcap_frames: usize,
     /// Frame clock in frames per second.
     #[arg(long, default_value_t = 60.0)]
     pub fps: f64,
@@ -89,6 +96,10 @@ fn parse_u64(s: &str) -> Result<u64, String> {
 }
 
 fn source(args: &TwinArgs) -> Result<FrameSource, CliError> {
+    if let Some(file) = &args.mcap {
+        return FrameSource::mcap(file, args.mcap_frames)
+            .map_err(|e| CliError::bad_data(chain(&e)));
+    }
     if let Some(dir) = &args.pngs {
         return FrameSource::png_folder(dir).map_err(|e| CliError::bad_data(chain(&e)));
     }
