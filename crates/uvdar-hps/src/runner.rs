@@ -74,7 +74,10 @@ fn sequences_for(config: &Config, twin_fallback: bool) -> Result<String, CliErro
 pub fn prepare(setup: Setup, target: Target) -> Result<Prepared, CliError> {
     #[cfg(feature = "twin")]
     let mut twin = None;
+    // Only the in-process twin knows its ground truth and seed.
+    #[cfg_attr(not(feature = "twin"), allow(unused_mut))]
     let mut truth = None;
+    #[cfg_attr(not(feature = "twin"), allow(unused_mut))]
     let mut scene_seed = None;
     let (paths, sequences) = match &target {
         Target::Board => (

@@ -2,6 +2,7 @@
 //! The `uvdar-hps` binary as a process: `run --twin` with signals (SIGTERM finalises the
 //! recording and exits 0, SIGHUP reloads thresholds), the client commands' output and exit
 //! codes, `config check`.
+#![cfg(feature = "twin")]
 
 mod common;
 

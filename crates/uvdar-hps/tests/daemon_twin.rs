@@ -2,6 +2,7 @@
 //! The daemon against the in-process twin (stepped clock, as fast as the daemon keeps up):
 //! steady processing, every control command with its error paths, hostile control input and
 //! twin faults.
+#![cfg(feature = "twin")]
 
 mod common;
 
