@@ -160,6 +160,51 @@ mod tests {
     }
 
     #[test]
+    fn play_replays_a_png_folder_through_the_fpga() {
+        let h = Harness::start(Config::default());
+        h.run_frames(5);
+        // Three camera frames as PNGs (with LEDs in them), then replayed.
+        let png = h.dir.path().join("png");
+        let mut c = h.client();
+        let png2 = png.clone();
+        let waiter = std::thread::spawn(move || c.call("grab", json!({"frames": 3, "png": png2})));
+        while !waiter.is_finished() {
+            h.step(1);
+            while h.frames.try_recv().is_ok() {}
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        waiter.join().unwrap().unwrap();
+        let r = h.call("play", json!({"path": png, "loop": false})).unwrap();
+        assert_eq!(r["frames"], 3);
+        assert_eq!(h.status()["source"], "replay");
+        let mut replayed = Vec::new();
+        for _ in 0..6 {
+            h.step(1);
+            while let Ok(p) = h.frames.recv_timeout(Duration::from_millis(300)) {
+                replayed.push(p);
+            }
+        }
+        assert!(
+            replayed.len() >= 3,
+            "{} replayed frames processed",
+            replayed.len()
+        );
+        assert!(
+            replayed.iter().any(|p| !p.detections.markers.is_empty()),
+            "LEDs detected"
+        );
+        // The input ended without --loop: back to the camera.
+        assert_eq!(h.status()["source"], "camera");
+        assert_eq!(
+            code(
+                h.call("play", json!({"path": "/nonexistent-dir"}))
+                    .unwrap_err()
+            ),
+            ErrorCode::InvalidArgument
+        );
+    }
+
+    #[test]
     fn garbage_and_oversize_input_get_error_replies_and_the_daemon_survives() {
         let mut cfg = Config::default();
         cfg.control.max_request_bytes = 1024;
