@@ -9,7 +9,7 @@
 mod common;
 
 use common::{load_scene, replay, SCENES};
-use ht4d::{ReferenceEngine, Tracker};
+use ht4d::{Engine, ReferenceEngine, Tracker};
 
 /// Frames of each scene replayed through the reference engine here. `HT4D_REFERENCE_FRAMES`
 /// overrides it (the armv7 run under qemu uses a smaller prefix).
@@ -67,4 +67,28 @@ fn scene_list_is_complete() {
         .collect();
     on_disk.sort();
     assert_eq!(on_disk, SCENES);
+}
+
+#[test]
+fn quirk_all_culled_is_reported_as_absent_yaw_and_pitch() {
+    // s06 holds the vectors' one all-culled retrieval (a Hough origin): upstream's yaw/pitch are
+    // NaN conversions there, reported as absent plus a flag.
+    let scene = load_scene("s06_stress30");
+    let mut t = Tracker::new(scene.config.clone());
+    let mut feeder = ht4d::TimingFeeder::new();
+    let mut culled = Vec::new();
+    for (k, (time, pts)) in scene.stream.iter().enumerate() {
+        t.insert_empty_frames(feeder.on_message(ht4d::seconds_to_ns(*time).unwrap()));
+        t.insert_frame(pts).unwrap();
+        for tr in t.compute().tracks.iter().filter(|tr| tr.all_culled) {
+            assert_eq!(
+                (tr.yaw, tr.pitch, tr.source),
+                (None, None, ht4d::Source::Hough)
+            );
+            assert!(tr.signal.is_all_zero() && !tr.signal.is_empty());
+            culled.push((k, tr.x, tr.y));
+        }
+    }
+    assert_eq!(culled.len(), 1, "{culled:?}");
+    assert_eq!((culled[0].1, culled[0].2), (464, 142));
 }

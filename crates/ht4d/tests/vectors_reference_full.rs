@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! Every frame of every shared scene through the slow reference engine, all fields and
-//! diagnostics exact. Slow (about 80 ms per frame on s06 on x86); run with
-//! `cargo test -p ht4d --test vectors_reference_full`.
+//! diagnostics exact. Slow (about 2 minutes on an idle 2-core x86 machine, much more under
+//! load), so ignored by default; run with
+//! `cargo test --release -p ht4d --test vectors_reference_full -- --ignored`.
 
 // Integration-test crates are test-only by construction.
 #![allow(clippy::tests_outside_test_module)]
@@ -12,6 +13,7 @@ use common::{load_scene, replay, SCENES};
 use ht4d::ReferenceEngine;
 
 #[test]
+#[ignore = "slow: the full reference replay, scheduled separately"]
 fn every_scene_every_frame_reference() {
     for name in SCENES {
         let scene = load_scene(name);
