@@ -311,10 +311,8 @@ mod tests {
         )
         .unwrap();
         mem.write_words(0, &[0xFFFF_FFFF; 8]).unwrap();
-        let until = std::time::Instant::now() + Duration::from_millis(700);
-        while std::time::Instant::now() < until {
-            h.run_frames(1);
-        }
+        // Enough frames for the 8-slot ring to come round to slot 0 at least twice.
+        h.run_frames(40);
         let s = h.status();
         assert!(s["dma_faults"].as_u64().unwrap() >= 1, "{s}");
         assert_eq!(

@@ -74,8 +74,11 @@ pub enum BackendError {
 /// Detection words of one frame, as read from the DDR slot.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct DetectionFrame {
-    /// The FPGA's frame number.
+    /// The FPGA's frame number (frames it processed).
     pub frame: u32,
+    /// Camera frames since start, including those the FPGA dropped: the tracker's clock
+    /// (an LED's blink advances with every camera frame, processed or not).
+    pub camera_frame: u32,
     /// CLOCK_MONOTONIC time of the detections-ready interrupt, ns.
     pub irq_ns: u64,
     /// The raw detection words (terminator excluded).

@@ -193,7 +193,7 @@ impl Pipeline {
         let job = TrackJob {
             frame: d.frame,
             irq_ns: d.irq_ns,
-            t_ns: T0_NS + u64::from(d.frame) * FRAME_PERIOD_NS,
+            t_ns: T0_NS + u64::from(d.camera_frame) * FRAME_PERIOD_NS,
             points: markers.clone(),
             compute: d.frame % self.results_every == 0,
         };
@@ -333,6 +333,7 @@ mod tests {
     fn det(frame: u32, words: Vec<u32>) -> HwEvent {
         HwEvent::Detections(DetectionFrame {
             frame,
+            camera_frame: frame,
             irq_ns: 1_000,
             words,
             truncated: false,
@@ -373,6 +374,7 @@ mod tests {
         p.on_event(det(4, vec![]), t0);
         let ev = DetectionFrame {
             frame: 5,
+            camera_frame: 7,
             irq_ns: 0,
             words: vec![],
             truncated: true,

@@ -279,8 +279,11 @@ impl HwBackend {
         let off = self.layout.det_offset() + slot * usize::from(Layout::DET_SLOT_WORDS) * 4;
         self.buf.sync_for_cpu(off, count * 4);
         self.buf.read_words(off, &mut self.words)?;
+        // Frames the FPGA dropped so far also advanced every LED's blink sequence.
+        let dropped = self.fpga.dropped_frames().map_err(bus)?;
         out.push(HwEvent::Detections(DetectionFrame {
             frame,
+            camera_frame: frame.wrapping_add(dropped),
             irq_ns: ts,
             words: std::mem::take(&mut self.words),
             truncated: last.truncated,
