@@ -27,7 +27,6 @@ mod detector;
 mod naive;
 pub mod pattern;
 mod ring;
-
 pub mod sun;
 mod swar;
 
