@@ -301,6 +301,8 @@ pub fn programs(l: &Layout) -> Result<Vec<Case>, ProofError> {
                 source: AsmError::from(err),
             })?;
         let prog = build(&name, |b| {
+            // SAR is set too: channel registers survive between runs on the hardware.
+            b.push(mov(MovReg::Sar, l.src()))?;
             b.push(mov(MovReg::Dar, dst))?.push(mov(MovReg::Ccr, ccr))?;
             b.repeat(times, |b| b.push(Insn::StZ).map(|_| ()))?;
             gen::finish_with_event(b, Some(ev(e)))

@@ -98,6 +98,27 @@ fn busy_oracle(_: &Case, out: &Outcome) -> Result<(), String> {
     }
 }
 
+/// A debug-interface fault, after which DBGSTATUS is idle again.
+fn debug_fault_oracle(case: &Case, out: &Outcome) -> Result<(), String> {
+    fault_oracle(case, out)?;
+    if out.debug_stuck {
+        return Err(format!(
+            "the debug interface stayed busy: {}",
+            out.summary()
+        ));
+    }
+    Ok(())
+}
+
+/// QEMU: the same fault, but DBGSTATUS stays busy until the next accepted debug instruction.
+fn stuck_debug_oracle(case: &Case, out: &Outcome) -> Result<(), String> {
+    fault_oracle(case, out)?;
+    if !out.debug_stuck {
+        return Err(format!("expected DBGSTATUS stuck busy: {}", out.summary()));
+    }
+    Ok(())
+}
+
 /// The fault cases for the DMAC `l.cfg` describes.
 pub fn faults(l: &Layout) -> Result<Vec<Case>, ProofError> {
     let bad_event = l.cfg.events << 3;
@@ -204,7 +225,14 @@ pub fn faults(l: &Layout) -> Result<Vec<Case>, ProofError> {
     }
     // A channel parked in DMAWFE on the last event (never signalled unrouted), then started
     // again: the driver refuses; a raw DMAGO through the debug registers makes the manager fault.
-    let park = vec![0x36, (l.cfg.events - 1) << 3, 0x00, 0x00];
+    // SAR/DAR are set because channel registers survive between runs on the hardware.
+    let park = [
+        mov_sar(l.src()),
+        vec![0xbc, 0x02],
+        l.dst().to_le_bytes().to_vec(),
+    ]
+    .concat();
+    let park = [park, vec![0x36, (l.cfg.events - 1) << 3, 0x00, 0x00]].concat();
     let busy_go = Step::Debug {
         inst0: regs::dbginst0_manager(0xa0, 2),
         inst1: None,
@@ -242,6 +270,10 @@ pub fn faults(l: &Layout) -> Result<Vec<Case>, ProofError> {
             fault::UNDEF_INSTR,
         ),
     ] {
+        let divergence = (inst0 == regs::dbginst0_manager(0x18, 0)).then_some(Divergence {
+            reason: "qemu leaves DBGSTATUS busy after rejecting a non-debug instruction",
+            qemu: stuck_debug_oracle,
+        });
         out.push(Case {
             name: name.into(),
             programs: vec![(l.prog(0), vec![0x00])],
@@ -251,13 +283,23 @@ pub fn faults(l: &Layout) -> Result<Vec<Case>, ProofError> {
                 inst1: None,
                 channel: 0,
             }],
-            oracle: fault_oracle,
-            divergence: None,
+            oracle: debug_fault_oracle,
+            divergence,
             blocks: Vec::new(),
             fault_bits: bits | fault::DBG_INSTR,
         });
     }
     out.extend(bus_errors(l)?);
+    // Two cases leave QEMU's model damaged, so they run last (stable sort, in this order):
+    // killing a channel with bytes in the MFIFO removes only part of them
+    // (pl330_fifo_tagged_remove shrinks its own loop bound), and the stale bytes at the FIFO
+    // head then block every other channel's stores; and a rejected debug instruction leaves
+    // DBGSTATUS busy (which the runner clears again, see run::unwedge).
+    out.sort_by_key(|c| match c.name.as_str() {
+        "fault-dmaend-with-mfifo-data" => 1,
+        n if n.contains("non-debug-instruction") => 2,
+        _ => 0,
+    });
     Ok(out)
 }
 

@@ -17,11 +17,12 @@ pub mod case;
 pub mod cases;
 pub mod error;
 pub mod faults;
-mod go;
 pub mod hw;
 pub mod model;
 pub mod outcome;
 pub mod run;
+pub mod selftest;
+mod sys;
 pub mod target;
 
 pub use error::ProofError;

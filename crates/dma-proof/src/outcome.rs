@@ -87,6 +87,9 @@ pub struct Outcome {
     pub abort_irq: bool,
     /// Final contents of the case's regions, in order.
     pub regions: Vec<Vec<u8>>,
+    /// DBGSTATUS still read busy after the steps (the runner then unwedged it with a raw
+    /// manager `DMAKILL`; see the `fault-debug-non-debug-instruction` case).
+    pub debug_stuck: bool,
 }
 
 impl Outcome {
@@ -94,10 +97,15 @@ impl Outcome {
     pub fn summary(&self) -> String {
         let r: Vec<String> = self.reports.iter().map(Report::to_string).collect();
         format!(
-            "{} (event irqs {:#x}, abort irq {})",
+            "{} (event irqs {:#x}, abort irq {}{})",
             r.join("; "),
             self.irq_events,
-            self.abort_irq
+            self.abort_irq,
+            if self.debug_stuck {
+                ", debug interface stuck busy"
+            } else {
+                ""
+            }
         )
     }
 }
@@ -108,6 +116,13 @@ pub fn compare(a: &Outcome, b: &Outcome, names: &[&str]) -> Result<(), String> {
     if a.reports != b.reports {
         return Err(format!(
             "reports differ: model {} / target {}",
+            a.summary(),
+            b.summary()
+        ));
+    }
+    if a.debug_stuck != b.debug_stuck {
+        return Err(format!(
+            "debug interface states differ: model {} / target {}",
             a.summary(),
             b.summary()
         ));
@@ -156,6 +171,7 @@ mod tests {
             irq_events: u32::from(fault.is_none()),
             abort_irq: fault.is_some(),
             regions: vec![mem.to_vec()],
+            debug_stuck: false,
         }
     }
 

@@ -15,8 +15,8 @@ use fpga_regs::RegisterBus;
 
 use crate::case::{Case, Step};
 use crate::error::ProofError;
-use crate::go;
 use crate::outcome::{compare, Outcome, Report};
+use crate::sys as go;
 use crate::target::Target;
 
 /// How long a `Run` step may take (QEMU runs a program inside the DBGCMD write; the board
@@ -177,6 +177,7 @@ pub fn run_case<T: Target>(t: &mut T, case: &Case) -> Result<Outcome, ProofError
         t.read(r.addr, &mut buf)?;
         regions.push(buf);
     }
+    let debug_stuck = unwedge(drv.bus()).map_err(|e| dmac_err(label, e.into()))?;
     for c in case.channels() {
         drv.recover(channel(c)).map_err(|e| dmac_err(label, e))?;
     }
@@ -197,7 +198,22 @@ pub fn run_case<T: Target>(t: &mut T, case: &Case) -> Result<Outcome, ProofError
         irq_events,
         abort_irq,
         regions,
+        debug_stuck,
     })
+}
+
+/// If DBGSTATUS still reads busy, issue a manager `DMAKILL` with raw register writes (the
+/// driver refuses to touch a busy debug interface): QEMU's model leaves DBGSTATUS set after it
+/// rejected an instruction the debug interface does not take, and any instruction it does
+/// take clears it again. Returns whether it was stuck.
+fn unwedge<B: RegisterBus>(bus: &B) -> Result<bool, fpga_regs::BusError> {
+    if bus.read32(regs::DBGSTATUS)? & 1 == 0 {
+        return Ok(false);
+    }
+    bus.write32(regs::DBGINST0, regs::dbginst0_manager(0x01, 0))?;
+    bus.write32(regs::DBGINST1, 0)?;
+    bus.write32(regs::DBGCMD, 0)?;
+    Ok(true)
 }
 
 /// The verdict on one case.

@@ -186,7 +186,7 @@ fn fault_reports_carry_bits_and_pc() {
 }
 
 #[test]
-fn qemu_divergences_are_only_the_bus_error_cases() {
+fn qemu_divergences_are_the_bus_errors_and_the_stuck_debug_interface() {
     let list = cases(Config::zynq_qemu());
     let div: Vec<&str> = list
         .iter()
@@ -198,7 +198,8 @@ fn qemu_divergences_are_only_the_bus_error_cases() {
         [
             "fault-bus-error-read",
             "fault-bus-error-write",
-            "fault-bus-error-fetch"
+            "fault-bus-error-fetch",
+            "fault-debug-non-debug-instruction-dmanop"
         ]
     );
 }

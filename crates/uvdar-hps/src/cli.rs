@@ -53,6 +53,8 @@ pub enum Command {
     Camera(commands::camera::CameraArgs),
     /// Configuration file tools.
     Config(commands::config::ConfigArgs),
+    /// Bring-up self-test: design ID, bridges, interrupt lines, DMA loopback, u-dma-buf, camera.
+    Selftest(commands::selftest::SelftestArgs),
     /// Twin, daemon, HT4D and recorder in one process, scored against the twin's ground truth.
     #[cfg(feature = "twin")]
     Demo(commands::demo::DemoArgs),
@@ -85,6 +87,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Record(a) => commands::record::run(a),
         Command::Camera(a) => commands::camera::run(a),
         Command::Config(a) => commands::config::run(a),
+        Command::Selftest(a) => commands::selftest::run(a),
         #[cfg(feature = "twin")]
         Command::Demo(a) => commands::demo::run(a),
         #[cfg(feature = "twin")]

@@ -14,6 +14,7 @@ pub mod play;
 pub mod record;
 pub mod review;
 pub mod run;
+pub mod selftest;
 pub mod status;
 pub mod threshold;
 #[cfg(feature = "twin")]

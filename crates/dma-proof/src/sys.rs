@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! The one unsafe operation of the harness: letting the DMAC loose on the arena.
+//! The crate's unsafe operations, all here: letting the DMAC loose on memory, and the I²C
+//! slave-address ioctl of the self-test.
 #![allow(unsafe_code)]
 
 use dma330::driver::{DmaError, Driver};
@@ -8,8 +9,8 @@ use fpga_regs::RegisterBus;
 
 /// Start `ch` at `pc` with `event` routed to its interrupt.
 ///
-/// Only [`crate::run`] calls this, after it wrote the case's programs and regions into the
-/// arena through the target.
+/// [`crate::run`] calls this after it wrote the case's programs and regions into the arena
+/// through the target; the self-test's loopback after writing its program and buffers.
 pub(crate) fn start<B: RegisterBus>(
     drv: &Driver<B>,
     ch: Channel,
@@ -24,4 +25,18 @@ pub(crate) fn start<B: RegisterBus>(
     // DMAC writes and no cache holds stale lines. The programs were written completely before
     // this call and are not changed until the runner has stopped or killed the channel.
     unsafe { drv.start(ch, pc, event) }
+}
+
+/// Select the I²C slave `addr` on the open i2c-dev `file` (ioctl `I2C_SLAVE`).
+pub(crate) fn i2c_set_slave(file: &std::fs::File, addr: u16) -> std::io::Result<()> {
+    use std::os::fd::AsRawFd;
+    const I2C_SLAVE: libc::c_ulong = 0x0703;
+    // SAFETY: I2C_SLAVE takes its argument by value (an unsigned long address), so no memory
+    // is passed to the kernel; the descriptor is open for as long as `file` is borrowed.
+    let rc = unsafe { libc::ioctl(file.as_raw_fd(), I2C_SLAVE as _, libc::c_ulong::from(addr)) };
+    if rc < 0 {
+        Err(std::io::Error::last_os_error())
+    } else {
+        Ok(())
+    }
 }
