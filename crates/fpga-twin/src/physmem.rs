@@ -1,18 +1,21 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! Bulk access to the twin's physical memory (`DEVROOT/mem`) with positioned reads and writes.
+//! Bulk access to the twin's physical memory (`DEVROOT/mem`).
 //!
 //! Registers are accessed through `fpga_regs::MmioRegion` (single aligned 32-bit volatile
-//! accesses, like the daemon's); frames, detection slots and the DMA-330's transfers go
-//! through `pread`/`pwrite` on the same file, which reach the same page-cache pages the
+//! accesses, like the daemon's). Frames, detection slots and the DMA-330's transfers go through
+//! [`PhysMem`]: mapped windows for the hot ranges (the u-dma-buf region and the frame BRAM,
+//! where a DMA frame copy makes ~10^5 small accesses that would cost a system call each) and
+//! `pread`/`pwrite` on the same file for the rest of DDR. Both reach the page-cache pages the
 //! daemon has mapped. Only DDR (the first GiB, the DE10-Nano's SDRAM) and the frame BRAM are
-//! backed: a DMA transfer elsewhere fails with an AXI-style decode error.
+//! backed: a DMA transfer elsewhere fails like an AXI decode error.
 
 use std::fs::File;
 use std::os::unix::fs::FileExt;
+use std::path::Path;
 use std::sync::Arc;
 
 use dma330::interp::{Memory, MemoryError};
-use fpga_regs::map;
+use fpga_regs::{map, Caching, MapError, MmioRegion};
 
 /// DE10-Nano SDRAM: 1 GiB at physical 0.
 pub const DDR_SIZE: u64 = 1 << 30;
@@ -21,12 +24,21 @@ pub const DDR_SIZE: u64 = 1 << 30;
 #[derive(Debug, Clone)]
 pub struct PhysMem {
     file: Arc<File>,
+    windows: Arc<Vec<MmioRegion>>,
 }
 
 impl PhysMem {
-    /// Physical memory over an open `DEVROOT/mem`.
-    pub fn new(file: Arc<File>) -> Self {
-        Self { file }
+    /// Physical memory over an open `DEVROOT/mem` (`path`), with the `(base, len)` ranges mapped
+    /// for speed (bases and lengths multiples of 4).
+    pub fn new(file: Arc<File>, path: &Path, mapped: &[(u64, usize)]) -> Result<Self, MapError> {
+        let windows = mapped
+            .iter()
+            .map(|&(base, len)| MmioRegion::open_with(path, base, len, Caching::Cached))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Self {
+            file,
+            windows: Arc::new(windows),
+        })
     }
 
     /// Whether `[addr, addr + len)` lies in DDR or in the frame BRAM.
@@ -36,22 +48,50 @@ impl PhysMem {
         in_ddr || map::FRAME_BRAM.contains(addr, len)
     }
 
+    /// The mapped window holding `[addr, addr + len)` and the offset of `addr` in it.
+    fn window(&self, addr: u64, len: usize) -> Option<(&MmioRegion, usize)> {
+        self.windows.iter().find_map(|w| {
+            let off = usize::try_from(addr.checked_sub(w.phys_offset())?).ok()?;
+            (off.checked_add(len)? <= w_len(w)).then_some((w, off))
+        })
+    }
+
     /// Read bytes at a physical address.
     pub fn read(&self, addr: u64, buf: &mut [u8]) -> std::io::Result<()> {
         self.check(addr, buf.len())?;
+        if let Some((w, off)) = self.window(addr, buf.len()) {
+            // Mapped windows only do aligned 32-bit accesses: read the covering words.
+            let (lo, hi) = (off & !3, (off + buf.len() + 3) & !3);
+            if lo == off && hi == off + buf.len() {
+                return w.read_bytes(off, buf).map_err(bus_err);
+            }
+            let mut tmp = vec![0u8; hi - lo];
+            if hi <= w_len(w) {
+                w.read_bytes(lo, &mut tmp).map_err(bus_err)?;
+                buf.copy_from_slice(&tmp[off - lo..off - lo + buf.len()]);
+                return Ok(());
+            }
+        }
         self.file.read_exact_at(buf, addr)
     }
 
     /// Write bytes at a physical address.
     pub fn write(&self, addr: u64, data: &[u8]) -> std::io::Result<()> {
         self.check(addr, data.len())?;
+        if let Some((w, off)) = self.window(addr, data.len()) {
+            let (lo, hi) = (off & !3, (off + data.len() + 3) & !3);
+            if lo == off && hi == off + data.len() {
+                return w.write_bytes(off, data).map_err(bus_err);
+            }
+            if hi <= w_len(w) {
+                // Read-modify-write of the covering words (the DMAC's byte lanes).
+                let mut tmp = vec![0u8; hi - lo];
+                w.read_bytes(lo, &mut tmp).map_err(bus_err)?;
+                tmp[off - lo..off - lo + data.len()].copy_from_slice(data);
+                return w.write_bytes(lo, &tmp).map_err(bus_err);
+            }
+        }
         self.file.write_all_at(data, addr)
-    }
-
-    /// Write little-endian 32-bit words at a physical address.
-    pub fn write_words(&self, addr: u64, words: &[u32]) -> std::io::Result<()> {
-        let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
-        self.write(addr, &bytes)
     }
 
     fn check(&self, addr: u64, len: usize) -> std::io::Result<()> {
@@ -64,6 +104,14 @@ impl PhysMem {
             ))
         }
     }
+}
+
+fn w_len(w: &MmioRegion) -> usize {
+    fpga_regs::RegisterBus::len(w)
+}
+
+fn bus_err(e: fpga_regs::BusError) -> std::io::Error {
+    std::io::Error::other(e)
 }
 
 impl Memory for PhysMem {
@@ -85,6 +133,38 @@ impl Memory for PhysMem {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn mapped_and_file_paths_agree_for_unaligned_accesses() {
+        let dir = std::env::temp_dir().join(format!("twin-physmem-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("mem");
+        let file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(true)
+            .open(&path)
+            .unwrap();
+        file.set_len(0x3100_0000).unwrap();
+        let file = Arc::new(file);
+        let mapped = PhysMem::new(file.clone(), &path, &[(0x3000_0000, 0x1000)]).unwrap();
+        let plain = PhysMem::new(file, &path, &[]).unwrap();
+        mapped.write(0x3000_0001, &[1, 2, 3, 4, 5]).unwrap();
+        mapped.write(0x3000_0008, &[9; 8]).unwrap();
+        let mut a = [0u8; 16];
+        plain.read(0x3000_0000, &mut a).unwrap();
+        assert_eq!(a, [0, 1, 2, 3, 4, 5, 0, 0, 9, 9, 9, 9, 9, 9, 9, 9]);
+        let mut b = [0u8; 3];
+        mapped.read(0x3000_0003, &mut b).unwrap();
+        assert_eq!(b, [3, 4, 5]);
+        // Beyond the window the file is used.
+        mapped.write(0x3000_2001, &[7]).unwrap();
+        plain.read(0x3000_2001, &mut b[..1]).unwrap();
+        assert_eq!(b[0], 7);
+        assert!(mapped.write(0xFF20_0000, &[1]).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn only_ddr_and_bram_are_backed() {

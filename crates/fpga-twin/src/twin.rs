@@ -136,8 +136,13 @@ impl Twin {
     /// model thread. The socket exists when this returns, so a daemon may connect at once.
     pub fn start(cfg: TwinConfig) -> Result<TwinHandle, TwinError> {
         let (devroot, file) = Devroot::create(&cfg.devroot, cfg.udmabuf_phys, cfg.udmabuf_size)?;
-        let mem = PhysMem::new(Arc::new(file));
         let mem_path = devroot.mem_path();
+        let udmabuf_len = usize::try_from(cfg.udmabuf_size).unwrap_or(usize::MAX);
+        let hot = [
+            (cfg.udmabuf_phys, udmabuf_len),
+            (map::FRAME_BRAM.base, map::FRAME_BYTES),
+        ];
+        let mem = PhysMem::new(Arc::new(file), &mem_path, &hot)?;
         let open = |w: map::Window| {
             MmioRegion::open_with(&mem_path, w.base, 4096, fpga_regs::Caching::Cached)
         };
