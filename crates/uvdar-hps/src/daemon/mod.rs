@@ -18,31 +18,30 @@ mod control;
 mod grab;
 pub mod ht4d_engine;
 pub mod notify;
+mod options;
 pub mod pipeline;
 mod play;
 pub mod recording;
 pub mod tracker;
 
 use std::io;
-use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, Sender};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use mio::{Events, Poll, Token, Waker};
-use serde_json::Value;
 use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
 use signal_hook_mio::v1_0::Signals;
 
 use self::backend::{Backend, BackendError, HwEvent};
 use self::notify::Notifier;
-use self::pipeline::{Pipeline, Processed};
+pub use self::options::{Completion, DaemonError, Options, RunSummary, StopHandle, TruthFn};
+use self::pipeline::Pipeline;
 use self::recording::Recording;
 use self::tracker::{Engine, TrackerWorker};
 use crate::config::Config;
-use crate::control::server::{ClientId, ControlServer, Limits};
-use crate::control::ControlError;
+use crate::control::server::{ControlServer, Limits};
 use crate::thresholds::Thresholds;
 
 const IRQ: Token = Token(0);
@@ -51,87 +50,6 @@ const WAKE: Token = Token(2);
 const CONTROL: Token = Token(16);
 /// Housekeeping period: state, STATUS=, watchdog, client timeouts.
 const TICK: Duration = Duration::from_millis(250);
-
-/// Errors that end the daemon.
-#[derive(Debug, thiserror::Error)]
-pub enum DaemonError {
-    /// The FPGA backend failed at start-up or fatally while running.
-    #[error(transparent)]
-    Backend(#[from] BackendError),
-    /// The control socket could not be created.
-    #[error("control socket {path}: {source}")]
-    Control {
-        /// Socket path.
-        path: PathBuf,
-        /// Why.
-        source: io::Error,
-    },
-    /// The event loop's own plumbing (poll, signals, threads) failed.
-    #[error("event loop: {0}")]
-    Loop(#[from] io::Error),
-    /// A configuration value the pipeline cannot use.
-    #[error("configuration: {0}")]
-    Config(String),
-}
-
-/// Ground truth of a frame for the recording (twin only).
-pub type TruthFn = Box<dyn Fn(u32) -> Vec<uvdar_record::EmitterRecord> + Send>;
-
-/// How to run the daemon.
-pub struct Options {
-    /// The configuration (validated).
-    pub config: Config,
-    /// Where it came from, for SIGHUP reloads.
-    pub config_path: Option<PathBuf>,
-    /// Control socket path.
-    pub control_socket: PathBuf,
-    /// Handle SIGTERM/SIGINT/SIGHUP (off for in-process use in tests).
-    pub signals: bool,
-    /// Receives every processed frame (demo scoring, tests); bounded by the caller's reading.
-    pub observer: Option<Sender<Processed>>,
-    /// Ground truth for recordings (twin).
-    pub truth: Option<TruthFn>,
-    /// The twin's scene seed, for the recording metadata.
-    pub scene_seed: Option<u64>,
-}
-
-impl std::fmt::Debug for Options {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Options")
-            .field("control_socket", &self.control_socket)
-            .field("config_path", &self.config_path)
-            .finish_non_exhaustive()
-    }
-}
-
-/// Stops a running daemon from another thread (demo, tests).
-#[derive(Debug, Clone)]
-pub struct StopHandle {
-    flag: Arc<AtomicBool>,
-    waker: Arc<Waker>,
-}
-
-impl StopHandle {
-    /// Ask the daemon to stop (like SIGTERM).
-    pub fn stop(&self) {
-        self.flag.store(true, Ordering::SeqCst);
-        let _ = self.waker.wake();
-    }
-}
-
-/// A reply that a helper thread delivers later.
-pub type Completion = (ClientId, Option<u64>, Result<Value, ControlError>);
-
-/// What a finished run reports.
-#[derive(Debug, Clone, Default)]
-pub struct RunSummary {
-    /// Frames processed.
-    pub frames: u64,
-    /// Frames dropped for any reason.
-    pub dropped: u64,
-    /// Recording files finished at shutdown.
-    pub recordings: Vec<PathBuf>,
-}
 
 /// The daemon over a backend.
 pub struct Daemon<B: Backend> {
