@@ -37,8 +37,6 @@ impl DmaModel {
             before: vec![0; FRAME_WORDS],
             after: vec![0; FRAME_WORDS],
         };
-        m.before.fill(0);
-        m.after.fill(0);
         // First publication: reset register values, DBGCMD idle.
         m.dmac.sync_window(&mut m.after)?;
         m.window.write_words(0, &m.after)?;

@@ -208,7 +208,7 @@ impl TwinHandle {
         if !self.stepped {
             return Err(TwinError::NotStepped);
         }
-        let (m, cv) = &*self.shared;
+        let cv = &self.shared.1;
         let mut s = self.lock();
         s.steps_wanted += frames;
         let target = s.steps_wanted;
@@ -221,7 +221,6 @@ impl TwinHandle {
                 .wait_timeout(s, Duration::from_millis(100))
                 .unwrap_or_else(std::sync::PoisonError::into_inner);
             s = g;
-            let _ = m;
         }
         Ok(())
     }
