@@ -101,6 +101,8 @@ pub struct Recorder<S: Storage> {
     files: Vec<PathBuf>,
     totals: WriterStats,
     last_flushes: u64,
+    /// The queue's drop count as of the last frame (for end-of-file metadata).
+    dropped: u64,
     stopped: Option<StopReason>,
 }
 
@@ -131,6 +133,7 @@ impl<S: Storage> Recorder<S> {
             files: Vec::new(),
             totals: WriterStats::default(),
             last_flushes: 0,
+            dropped: 0,
             stopped: None,
         };
         let free = r.free_bytes()?;
@@ -215,6 +218,7 @@ impl<S: Storage> Recorder<S> {
         if !self.is_recording() {
             return Ok(());
         }
+        self.dropped = dropped;
         self.rotate_if_due(rec.log_time_ns)?;
         let Some(open) = self.open.as_mut() else {
             return Ok(());
@@ -296,7 +300,7 @@ impl<S: Storage> Recorder<S> {
                 name: "recorder".into(),
             };
             self.log(&line)?;
-            self.finish_open(&reason, 0)?;
+            self.finish_open(&reason.to_string(), self.dropped)?;
             self.stopped = Some(reason);
         }
         Ok(())
@@ -315,14 +319,14 @@ impl<S: Storage> Recorder<S> {
             _ => false,
         };
         if by_size || by_time {
-            self.finish_open(&StopReason::Requested, 0)?;
+            self.finish_open("rotated", self.dropped)?;
             self.open_next()?;
         }
         Ok(())
     }
 
-    /// Finishes the open file, with a closing `uvdar.recorder` metadata record.
-    fn finish_open(&mut self, reason: &StopReason, dropped: u64) -> Result<(), RecordError> {
+    /// Finishes the open file, with a closing `uvdar.recorder` metadata record (`end`: why).
+    fn finish_open(&mut self, end: &str, dropped: u64) -> Result<(), RecordError> {
         let Some(mut open) = self.open.take() else {
             return Ok(());
         };
@@ -332,7 +336,7 @@ impl<S: Storage> Recorder<S> {
             ("frames".to_owned(), stats.frames.to_string()),
             ("images".to_owned(), stats.images.to_string()),
             ("dropped".to_owned(), dropped.to_string()),
-            ("end".to_owned(), reason.to_string()),
+            ("end".to_owned(), end.to_owned()),
         ]);
         let path = open.path.clone();
         open.writer
@@ -344,7 +348,7 @@ impl<S: Storage> Recorder<S> {
     /// Finishes the current file (summary, footer) and reports what was recorded.
     pub fn stop(mut self, dropped: u64) -> Result<RecordingSummary, RecordError> {
         let reason = self.stopped.clone().unwrap_or(StopReason::Requested);
-        self.finish_open(&reason, dropped)?;
+        self.finish_open(&reason.to_string(), dropped)?;
         Ok(RecordingSummary {
             files: std::mem::take(&mut self.files),
             frames: self.totals.frames,

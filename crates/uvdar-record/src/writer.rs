@@ -340,3 +340,111 @@ impl<W: Write + Seek> RecordingWriter<W> {
         Ok(sink)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::io::Cursor;
+
+    use mcap::read::Summary;
+
+    use super::*;
+    use crate::record::{Image, Pixel};
+
+    fn frame(n: u64) -> FrameRecord {
+        let mut img = Image::zeroed(752, 480);
+        for (i, p) in img.pixels_mut().iter_mut().enumerate() {
+            *p = ((i as u64 * 7 + n * 13) % 29) as u8;
+        }
+        FrameRecord {
+            frame: n,
+            log_time_ns: 5_000_000_000 + n * 16_666_667,
+            image: Some(img),
+            markers: vec![Pixel { x: 1, y: 2 }],
+            blinkers: Some(Vec::new()),
+            ..Default::default()
+        }
+    }
+
+    fn write(settings: &WriterSettings, frames: u64) -> (WriterStats, Vec<u8>) {
+        let meta = RecordingMetadata::default();
+        let mut w = RecordingWriter::new(Cursor::new(Vec::new()), settings, &meta).expect("new");
+        for n in 0..frames {
+            w.write_frame(&mut frame(n), 0, "").expect("frame");
+        }
+        let stats = w.stats();
+        (stats, w.finish().expect("finish").into_inner())
+    }
+
+    #[test]
+    fn images_are_decimated_and_everything_else_kept() {
+        let s = WriterSettings {
+            image_every: 3,
+            ..WriterSettings::default()
+        };
+        let (stats, _) = write(&s, 10);
+        assert_eq!((stats.frames, stats.images), (10, 4));
+        // 4 images + 10 × (annotations, detections, blinkers).
+        assert_eq!(stats.messages, 4 + 30);
+    }
+
+    #[test]
+    fn flushes_once_per_interval_of_log_time_and_never_split_a_frame() {
+        let s = WriterSettings {
+            image_every: 1,
+            chunk_size: 4 << 20,
+            flush_interval: Duration::from_millis(500),
+            ..WriterSettings::default()
+        };
+        // 2 s of frames: the 500 ms log-time interval (30 frames) closes a chunk before the
+        // 4 MiB size would (30 images are 10.8 MB... so the size closes it first at ~12 frames).
+        let (stats, bytes) = write(&s, 120);
+        let summary = Summary::read(&bytes).expect("summary").expect("present");
+        let chunks = &summary.chunk_indexes;
+        assert!(stats.flushes >= 4, "flushed {} times", stats.flushes);
+        for pair in chunks.windows(2) {
+            assert!(
+                pair[0].message_end_time < pair[1].message_start_time,
+                "a frame's messages span two chunks"
+            );
+        }
+        let by_size = chunks
+            .iter()
+            .filter(|c| c.uncompressed_size >= 4 << 20)
+            .count();
+        assert!(
+            by_size >= chunks.len() - 2,
+            "chunks close at the size once full"
+        );
+    }
+
+    #[test]
+    fn small_frames_flush_by_log_time() {
+        let s = WriterSettings {
+            flush_interval: Duration::from_millis(500),
+            ..WriterSettings::default()
+        };
+        let meta = RecordingMetadata::default();
+        let mut w = RecordingWriter::new(Cursor::new(Vec::new()), &s, &meta).expect("new");
+        for n in 0..120 {
+            let mut f = FrameRecord {
+                frame: n,
+                log_time_ns: 5_000_000_000 + n * 16_666_667,
+                markers: vec![Pixel { x: 3, y: 4 }],
+                ..Default::default()
+            };
+            w.write_frame(&mut f, 0, "").expect("frame");
+        }
+        // 120 frames at 60 FPS = 2 s of log time: at least one flush per 500 ms of it (a slow
+        // machine may add wall-time flushes), and no chunk spans more than the interval plus the
+        // frame that triggered its flush.
+        assert!(w.stats().flushes >= 3, "{} flushes", w.stats().flushes);
+        let bytes = w.finish().expect("finish").into_inner();
+        let summary = Summary::read(&bytes).expect("summary").expect("present");
+        for c in &summary.chunk_indexes {
+            assert!(
+                c.message_end_time - c.message_start_time <= 500_000_000 + 16_666_667,
+                "{c:?}"
+            );
+        }
+    }
+}
