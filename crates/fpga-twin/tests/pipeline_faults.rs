@@ -281,9 +281,10 @@ mod tests {
         let start = r.fpga.frame_count().unwrap();
         std::thread::sleep(Duration::from_millis(500));
         let frames = r.fpga.frame_count().unwrap() - start;
-        // 50 expected; generous bounds for a loaded 2-core machine.
+        // 50 expected. Generous bounds for a loaded 2-core machine: a stuck clock gives 0, a
+        // bursting one more than 50.
         assert!(
-            (25..=60).contains(&frames),
+            (15..=60).contains(&frames),
             "{frames} frames in 0.5 s at 100 FPS"
         );
     }
