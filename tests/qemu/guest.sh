@@ -2,7 +2,8 @@
 # SPDX-License-Identifier: GPL-2.0
 #
 # The guest half of tests/qemu/run-dma, installed as /test.sh of the zynq initramfs (kmod/test/
-# init runs it). /etc/dma.conf sets ARENA (proof arena, the module's "ddr" window) and KREL.
+# init runs it). /etc/dma.conf sets MACHINE (zynq or virt), ARENA (proof arena, the module's
+# "ddr" window) and KREL. On virt only the self-test runs.
 # Each check prints "ok: ..." or "FAIL: ..."; the status is 1 if any failed.
 # shellcheck disable=SC1091 # written into the initramfs by tests/qemu/run-dma
 . /etc/dma.conf
@@ -15,10 +16,24 @@ t() {
 	if "$@"; then ok "$desc"; else bad "$desc"; fi
 }
 
-echo "== zynq: $(uname -r), $(grep -c ^processor /proc/cpuinfo) CPU, $(grep -m1 'CPU part' /proc/cpuinfo)"
+echo "== $MACHINE: $(uname -r), $(grep -c ^processor /proc/cpuinfo) CPU, $(grep -m1 'CPU part' /proc/cpuinfo)"
 t "kernel release is the headers' ($KREL)" [ "$(uname -r)" = "$KREL" ]
 t "insmod uvdar_irq.ko" insmod /uvdar_irq.ko
 t "/dev/uvdar-irq exists" test -c /dev/uvdar-irq
+
+# -M virt has no PL330: only the self-test (interrupt lines), then done.
+if [ "$MACHINE" = virt ]; then
+	uvdar-hps selftest --platform virt-qemu > /tmp/st.out 2>&1
+	rc=$?
+	sed -n 's/^PASS /ok: selftest /p; s/^FAIL /FAIL: selftest /p; s/^SKIP /selftest skip: /p' /tmp/st.out
+	fails=$((fails + $(grep -c '^FAIL' /tmp/st.out)))
+	t "virt selftest exits 0 (got $rc)" [ "$rc" -eq 0 ]
+	t "virt selftest injected all 11 lines" [ "$(grep -c '^PASS irq-' /tmp/st.out)" -eq 11 ]
+	t "virt selftest skips the DMA loopback (no PL330)" grep -q '^SKIP dma-loopback' /tmp/st.out
+	t "no WARNING/Oops/BUG in dmesg" sh -c '! dmesg | grep -E "WARNING|Oops|BUG"'
+	[ "$fails" -eq 0 ]
+	exit
+fi
 t "the kernel's dma-pl330 driver does not own the PL330" \
 	sh -c '! ls /sys/bus/amba/drivers/dma-pl330 2>/dev/null | grep -q f8003000'
 t "uvdar-irq names the PL330 event and abort lines" \
