@@ -60,6 +60,6 @@ pub fn run(args: CameraArgs) -> CliResult {
         CameraAction::Flip { mode, control } => ("camera.flip", json!({ "mode": mode }), control),
     };
     let v = control.call(cmd, a, TIMEOUT)?;
-    super::common::print_json(&v);
+    super::common::print_json(&v)?;
     Ok(())
 }

@@ -51,9 +51,27 @@ pub fn map_error(e: ClientError) -> CliError {
 }
 
 /// Print a JSON value on one line.
-pub fn print_json(v: &Value) {
-    println!("{}", serde_json::to_string(v).unwrap_or_default());
+pub fn print_json(v: &Value) -> Result<(), CliError> {
+    write_out(&format!(
+        "{}\n",
+        serde_json::to_string(v).unwrap_or_default()
+    ))
 }
+
+/// Write to stdout without panicking when the reader went away (`status --watch | head`):
+/// a closed pipe ends the command quietly with [`CLOSED`].
+pub fn write_out(text: &str) -> Result<(), CliError> {
+    use std::io::Write as _;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(CliError::failure(CLOSED)),
+        Err(e) => Err(CliError::failure(format!("cannot write to stdout: {e}"))),
+    }
+}
+
+/// Message of the error [`write_out`] returns when stdout is closed.
+pub const CLOSED: &str = "stdout closed";
 
 /// The usual reply timeout.
 pub const TIMEOUT: Duration = Duration::from_secs(5);

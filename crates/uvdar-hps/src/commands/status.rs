@@ -25,21 +25,29 @@ pub struct StatusArgs {
 
 /// Run the subcommand.
 pub fn run(args: StatusArgs) -> CliResult {
+    match report(&args) {
+        // `status --watch | head`: the reader is gone, which ends a watch normally.
+        Err(e) if e.message == super::common::CLOSED => Ok(()),
+        other => other,
+    }
+}
+
+fn report(args: &StatusArgs) -> CliResult {
     let mut client = args.control.connect(TIMEOUT)?;
     loop {
         let v = client.call("status", Value::Null).map_err(map_error)?;
         if args.json {
-            super::common::print_json(&v);
+            super::common::print_json(&v)?;
         } else {
             let s: Status = serde_json::from_value(v)
                 .map_err(|e| CliError::failure(format!("malformed status from the daemon: {e}")))?;
-            print!("{}", s.render());
+            super::common::write_out(&s.render())?;
         }
         if !args.watch {
             return Ok(());
         }
         if !args.json {
-            println!();
+            super::common::write_out("\n")?;
         }
         std::thread::sleep(Duration::from_secs(1));
     }

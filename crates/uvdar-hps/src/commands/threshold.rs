@@ -48,7 +48,7 @@ fn print(v: &Value, as_json: bool) -> CliResult {
     let t: Thresholds = serde_json::from_value(v.clone())
         .map_err(|e| CliError::failure(format!("malformed thresholds from the daemon: {e}")))?;
     if as_json {
-        super::common::print_json(v);
+        super::common::print_json(v)?;
     } else {
         println!("marker {} diff {} sun {}", t.marker(), t.diff(), t.sun());
     }
