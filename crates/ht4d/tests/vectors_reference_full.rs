@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! Every frame of every shared scene through the slow reference engine, all fields and
-//! diagnostics exact. Slow (about 2 minutes on an idle 2-core x86 machine, much more under
-//! load), so ignored by default; run with
+//! diagnostics exact. Slow (about 3 minutes of CPU on this x86 machine; 12 minutes wall-clock under
+//! heavy load), so ignored by default; run with
 //! `cargo test --release -p ht4d --test vectors_reference_full -- --ignored`.
 
 // Integration-test crates are test-only by construction.
