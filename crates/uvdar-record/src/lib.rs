@@ -7,7 +7,10 @@
 //! `/uvdar/status`, `/twin/truth`), LZ4 chunks flushed at least once a second, rotation and a
 //! free-space floor. Below it, [`RecordingWriter`] writes one file synchronously.
 //!
-//! The reading side (`read`, `recover`, `info`, `render`) backs `uvdar-hps review`.
+//! The reading side backs `uvdar-hps review`: [`read`] (records in file order, decoded
+//! messages, frames), [`recover`] (salvage a file cut at any byte), [`info`], [`render`]
+//! (annotated PNGs, contact sheets) and [`rerun`] (HT4D again over recorded detections).
+//! Channels, settings and crash safety are described in `docs/recordings.md`.
 
 pub mod config;
 pub mod encode;

@@ -5,12 +5,17 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use mcap::read::{ChunkFlattener, Options};
+use mcap::read::parse_record;
 use mcap::records::Record;
+use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use prost::Message as _;
 
 use crate::proto::{foxglove, uvdar};
 use crate::writer::Topic;
+
+/// Largest record or decompressed chunk accepted: a corrupt size field must give an error, not
+/// an allocation of petabytes (our chunks are at most 4 MiB plus one frame).
+pub const RECORD_LIMIT: usize = 256 << 20;
 
 /// Why a file could not be read.
 #[derive(Debug, thiserror::Error)]
@@ -158,13 +163,27 @@ impl Recording {
         &self,
         mut f: impl FnMut(Event<'_>) -> Result<(), ReadError>,
     ) -> Result<(), ReadError> {
-        let records =
-            ChunkFlattener::new_with_options(&self.bytes, Options::ValidateChunkCrcs.into())
-                .map_err(|e| self.damaged(&e))?;
+        let mut reader = LinearReader::new_with_options(
+            LinearReaderOptions::default()
+                .with_record_length_limit(RECORD_LIMIT)
+                .with_validate_chunk_crcs(true),
+        );
+        let mut rest: &[u8] = &self.bytes;
         let mut topics: BTreeMap<u16, String> = BTreeMap::new();
         let mut ours = false;
-        for record in records {
-            match record.map_err(|e| self.damaged(&e))? {
+        // The reader opens chunks itself, so their records arrive one by one.
+        while let Some(event) = reader.next_event() {
+            let (opcode, body) = match event.map_err(|e| self.damaged(&e))? {
+                LinearReadEvent::ReadRequest(need) => {
+                    let n = need.min(rest.len());
+                    reader.insert(n).copy_from_slice(&rest[..n]);
+                    reader.notify_read(n);
+                    rest = &rest[n..];
+                    continue;
+                }
+                LinearReadEvent::Record { opcode, data } => (opcode, data),
+            };
+            match parse_record(opcode, body).map_err(|e| self.damaged(&e))? {
                 Record::Channel(c) => {
                     ours |= Topic::from_name(&c.topic).is_some();
                     topics.insert(c.id, c.topic);

@@ -11,8 +11,9 @@ use std::collections::BTreeMap;
 use std::io::{Seek, Write};
 use std::path::Path;
 
-use mcap::read::{parse_record, ChunkReader};
+use mcap::read::parse_record;
 use mcap::records::{op, MessageHeader, Metadata, Record};
+use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use mcap::WriteOptions;
 
 use crate::read::ReadError;
@@ -173,7 +174,7 @@ pub fn recover<W: Write + Seek>(
             }
         };
         let records = match record {
-            Record::Chunk { header, data } => match chunk_records(header, &data) {
+            Record::Chunk { .. } => match chunk_records(&input[pos..next]) {
                 Ok(inner) => {
                     report.chunks += 1;
                     inner
@@ -211,13 +212,33 @@ fn next_record(buf: &[u8], pos: usize) -> Option<(u8, &[u8], usize)> {
     Some((opcode, buf.get(pos + 9..end)?, end))
 }
 
-fn chunk_records(
-    header: mcap::records::ChunkHeader,
-    data: &[u8],
-) -> mcap::McapResult<Vec<Record<'static>>> {
-    ChunkReader::new(header, data)?
-        .map(|r| r.map(Record::into_owned))
-        .collect()
+/// The records inside one complete chunk record (`bytes` = opcode, length and body), read with
+/// the size limit and CRC check of [`crate::read::RECORD_LIMIT`]: a corrupt length inside the
+/// chunk gives an error instead of a huge allocation.
+fn chunk_records(bytes: &[u8]) -> mcap::McapResult<Vec<Record<'static>>> {
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_skip_start_magic(true)
+            .with_skip_end_magic(true)
+            .with_record_length_limit(crate::read::RECORD_LIMIT)
+            .with_validate_chunk_crcs(true),
+    );
+    let mut rest = bytes;
+    let mut out = Vec::new();
+    while let Some(event) = reader.next_event() {
+        match event? {
+            LinearReadEvent::ReadRequest(need) => {
+                let n = need.min(rest.len());
+                reader.insert(n).copy_from_slice(&rest[..n]);
+                reader.notify_read(n);
+                rest = &rest[n..];
+            }
+            LinearReadEvent::Record { opcode, data } => {
+                out.push(parse_record(opcode, data)?.into_owned());
+            }
+        }
+    }
+    Ok(out)
 }
 
 fn first_chunk_compression(buf: &[u8]) -> Option<mcap::Compression> {

@@ -395,26 +395,25 @@ mod tests {
             flush_interval: Duration::from_millis(500),
             ..WriterSettings::default()
         };
-        // 2 s of frames: the 500 ms log-time interval (30 frames) closes a chunk before the
-        // 4 MiB size would (30 images are 10.8 MB... so the size closes it first at ~12 frames).
+        // 120 images of 361 KB: the 4 MiB size closes a chunk about every 12 frames (wall-time
+        // flushes on a slow machine can only add chunks, so only bounds are checked).
         let (stats, bytes) = write(&s, 120);
         let summary = Summary::read(&bytes).expect("summary").expect("present");
         let chunks = &summary.chunk_indexes;
-        assert!(stats.flushes >= 4, "flushed {} times", stats.flushes);
+        let one_frame = 400_000;
+        assert!(stats.flushes >= 120 * 360_960 / ((4 << 20) + one_frame));
         for pair in chunks.windows(2) {
             assert!(
                 pair[0].message_end_time < pair[1].message_start_time,
                 "a frame's messages span two chunks"
             );
         }
-        let by_size = chunks
-            .iter()
-            .filter(|c| c.uncompressed_size >= 4 << 20)
-            .count();
-        assert!(
-            by_size >= chunks.len() - 2,
-            "chunks close at the size once full"
-        );
+        for c in chunks {
+            assert!(
+                c.uncompressed_size < (4 << 20) + one_frame,
+                "chunk overfull: {c:?}"
+            );
+        }
     }
 
     #[test]

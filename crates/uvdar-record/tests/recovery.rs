@@ -191,3 +191,29 @@ fn garbage_and_foreign_files_are_refused_with_errors() {
     let err = cut.frames(|_| Ok(())).expect_err("damaged");
     assert!(err.to_string().contains("review recover"), "{err}");
 }
+
+#[test]
+fn corrupted_bytes_give_errors_or_partial_recoveries_never_panics() {
+    let original = recording(12);
+    let mut s: u64 = 0x2545_f491_4f6c_dd1d;
+    for round in 0..150 {
+        let mut bytes = original.clone();
+        for _ in 0..1 + round % 4 {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            let at = (s % bytes.len() as u64) as usize;
+            bytes[at] ^= 1 << (s >> 60 & 7);
+        }
+        let mut fixed = Cursor::new(Vec::new());
+        if recover(Path::new("bad"), &bytes, &mut fixed).is_ok() {
+            let rec = Recording::from_bytes(Path::new("fixed"), fixed.into_inner()).expect("mcap");
+            // Whatever was salvaged reads back (or is reported as foreign when nothing was).
+            let _ = rec.frames(|_| Ok(()));
+        }
+        if let Ok(rec) = Recording::from_bytes(Path::new("bad"), bytes) {
+            let _ = rec.frames(|_| Ok(()));
+            let _ = uvdar_record::info::Info::of(&rec);
+        }
+    }
+}
