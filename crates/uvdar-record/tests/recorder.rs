@@ -121,6 +121,12 @@ fn rotation_by_duration_splits_into_readable_parts() {
             "stopped on request"
         };
         assert_eq!(info.ended.as_deref(), Some(want));
+        let first = frames.len() as u64;
+        common::keep(
+            f,
+            &format!("rotated_part{k}"),
+            serde_json::json!({"first_frame": first}),
+        );
         rec.frames(|fr| {
             frames.push(fr.number().expect("number"));
             Ok(())
