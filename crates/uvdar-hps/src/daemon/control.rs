@@ -215,12 +215,12 @@ impl<B: Backend> Daemon<B> {
                 "already playing; play.stop first",
             ));
         }
-        let mut player = Player::open(&a.path, a.looped).map_err(ControlError::invalid)?;
+        let mut player = Player::open(&a.path, a.looped, a.fps).map_err(ControlError::invalid)?;
         let frames = player.len();
         self.backend
             .set_replay(true)
             .map_err(|e| ControlError::failed(e.to_string()))?;
-        if let Err(e) = player.next(&mut self.backend) {
+        if let Err(e) = player.next(&mut self.backend, Instant::now()) {
             let _ = self.backend.set_replay(false);
             return Err(ControlError::failed(e));
         }

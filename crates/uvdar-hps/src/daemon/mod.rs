@@ -177,6 +177,9 @@ impl<B: Backend> Daemon<B> {
             if let Some(p) = self.backend.poll_interval() {
                 deadline = deadline.min(now + p);
             }
+            if let Some(due) = self.play.as_ref().and_then(play::Player::due) {
+                deadline = deadline.min(due);
+            }
             if let Err(e) = self
                 .poll
                 .poll(&mut events, Some(deadline.saturating_duration_since(now)))
@@ -217,6 +220,7 @@ impl<B: Backend> Daemon<B> {
             for ev in hw.drain(..) {
                 self.on_hw_event(ev, now);
             }
+            self.feed_replay(now);
             self.drain_results();
             for r in requests {
                 self.handle_request(r, now);
@@ -264,11 +268,9 @@ impl<B: Backend> Daemon<B> {
             }
             HwEvent::ReplayConsumed { .. } => {
                 if let Some(p) = self.play.as_mut() {
-                    if let Err(e) = p.next(&mut self.backend) {
-                        tracing::error!(error = %e, "replay failed, back to the camera");
-                        self.stop_play();
-                    }
+                    p.consumed();
                 }
+                self.feed_replay(now);
             }
             _ => {}
         }
@@ -279,6 +281,18 @@ impl<B: Backend> Daemon<B> {
             if let Err(job) = tracker.submit(job) {
                 self.pipeline.dropped_job(job.frame);
             }
+        }
+    }
+
+    /// Submit the next replay frame if the FPGA took the last one and the `--fps` pace allows.
+    fn feed_replay(&mut self, now: Instant) {
+        let Some(p) = self.play.as_mut() else { return };
+        if !p.ready(now) {
+            return;
+        }
+        if let Err(e) = p.next(&mut self.backend, now) {
+            tracing::error!(error = %e, "replay ended, back to the camera");
+            self.stop_play();
         }
     }
 

@@ -2,10 +2,13 @@
 //! `play`: feed recorded frames to the FPGA's HPS replay source, one per replay-consumed
 //! interrupt, so that the FPGA's detections are processed exactly as live ones.
 //!
+//! `--fps` holds a consumed frame's successor back until `1/fps` after the previous submission.
+//!
 //! PNG folders are decoded lazily, one file per frame (the folder may be long). MCAP files are
 //! read once and at most [`MCAP_MAX_FRAMES`] images are kept in memory (the board has 1 GiB).
 
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use super::backend::Backend;
 
@@ -26,11 +29,16 @@ pub struct Player {
     next: usize,
     looped: bool,
     number: u32,
+    /// Least time between two submissions (`--fps`).
+    interval: Option<Duration>,
+    last_submit: Option<Instant>,
+    /// The FPGA has consumed the last submitted frame.
+    free: bool,
 }
 
 impl Player {
-    /// Open a PNG folder or an MCAP file.
-    pub fn open(path: &Path, looped: bool) -> Result<Self, String> {
+    /// Open a PNG folder or an MCAP file; `fps` limits the submission rate.
+    pub fn open(path: &Path, looped: bool, fps: Option<f64>) -> Result<Self, String> {
         let frames = if path.is_dir() {
             let mut files: Vec<PathBuf> = std::fs::read_dir(path)
                 .map_err(|e| format!("cannot read {}: {e}", path.display()))?
@@ -50,11 +58,17 @@ impl Player {
         if len == 0 {
             return Err(format!("{} holds no 752x480 mono8 frames", path.display()));
         }
+        let interval = fps
+            .filter(|f| *f > 0.0)
+            .map(|f| Duration::from_secs_f64(1.0 / f));
         Ok(Self {
             frames,
             next: 0,
             looped,
             number: 0,
+            interval,
+            last_submit: None,
+            free: false,
         })
     }
 
@@ -66,8 +80,28 @@ impl Player {
         }
     }
 
+    /// The replay-consumed interrupt: the BRAM is free for the next frame.
+    pub fn consumed(&mut self) {
+        self.free = true;
+    }
+
+    /// When the next submission may happen (None: the FPGA has not consumed the last frame).
+    pub fn due(&self) -> Option<Instant> {
+        if !self.free {
+            return None;
+        }
+        // Without a pace the next frame is due as soon as the last one was submitted.
+        let last = self.last_submit?;
+        Some(self.interval.map_or(last, |i| last + i))
+    }
+
+    /// Whether the next frame may be submitted at `now`.
+    pub fn ready(&self, now: Instant) -> bool {
+        self.due().is_some_and(|d| d <= now)
+    }
+
     /// Submit the next frame; `Err` ends the replay (end of input without `--loop`, bad file).
-    pub fn next<B: Backend>(&mut self, backend: &mut B) -> Result<(), String> {
+    pub fn next<B: Backend>(&mut self, backend: &mut B, now: Instant) -> Result<(), String> {
         if self.next >= self.len() {
             if !self.looped {
                 return Err("end of replay input".into());
@@ -80,6 +114,8 @@ impl Player {
         };
         self.next += 1;
         self.number = self.number.wrapping_add(1);
+        self.free = false;
+        self.last_submit = Some(now);
         backend
             .submit_replay(self.number, &pixels)
             .map_err(|e| e.to_string())
