@@ -2,4 +2,4 @@
 # Unit, integration and doc tests of the whole workspace on the host (x86_64).
 set -euo pipefail
 cd "$REPO"
-cargo test --workspace --locked
+cargo test --workspace --locked --no-fail-fast
