@@ -13,6 +13,7 @@
 //!
 //! - [`devroot`], [`regfile`], [`physmem`], [`dmac`], [`irq`]: the device root, the register
 //!   block in passive memory, bulk memory, the DMA-330 model and the interrupt endpoint;
+//! - [`sensor`]: the MT9V034 camera's registers behind `DEVROOT/i2c-1.sock`;
 //! - [`engine`] and [`twin`]: the frame pipeline and the running twin ([`Twin::start`] →
 //!   [`TwinHandle`]) with ground truth and [`faults`] hooks.
 //!
@@ -43,6 +44,7 @@ pub mod render;
 pub mod rng;
 mod runner;
 pub mod scene;
+pub mod sensor;
 pub mod sequences;
 pub mod source;
 pub mod truth;

@@ -21,6 +21,7 @@ use crate::physmem::PhysMem;
 use crate::regfile::RegFile;
 use crate::runner::{Core, Shared};
 use crate::scene::FrameTruth;
+use crate::sensor::{SensorServer, I2C_SOCKET};
 use crate::source::FrameSource;
 
 /// Errors of starting or driving the twin.
@@ -129,6 +130,7 @@ pub struct TwinHandle {
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<Result<(), TwinError>>>,
     stepped: bool,
+    sensor: SensorServer,
 }
 
 impl Twin {
@@ -149,6 +151,12 @@ impl Twin {
         let regs = RegFile::reset(open(map::LW_BRIDGE)?)?;
         let dma = DmaModel::new(mem.clone(), open(map::DMA330_SECURE)?)?;
         let irq = IrqServer::start(&devroot.irq_socket_path())?;
+        let sensor = SensorServer::start(&devroot.root().join(I2C_SOCKET)).map_err(|source| {
+            DevrootError::Create {
+                path: devroot.root().join(I2C_SOCKET),
+                source,
+            }
+        })?;
         let shared = Arc::new((Mutex::new(Shared::default()), Condvar::new()));
         let stop = Arc::new(AtomicBool::new(false));
         let stepped = cfg.clock == Clock::Stepped;
@@ -175,6 +183,7 @@ impl Twin {
             stop,
             thread: Some(thread),
             stepped,
+            sensor,
         })
     }
 }
@@ -234,6 +243,11 @@ impl TwinHandle {
     /// What the last tick that processed a frame did.
     pub fn last_tick(&self) -> Option<TickReport> {
         self.lock().last.clone()
+    }
+
+    /// The MT9V034 model behind `DEVROOT/i2c-1.sock`.
+    pub fn sensor(&self) -> &SensorServer {
+        &self.sensor
     }
 
     /// Arm faults: `f` runs on the fault set under the twin's lock.

@@ -67,6 +67,28 @@ pub struct Config {
     pub control: ControlConfig,
     /// Queue and ring sizes, timeouts.
     pub pipeline: PipelineConfig,
+    /// The MT9V034 camera's control interface.
+    pub camera: CameraConfig,
+}
+
+/// The MT9V034 on `device.i2c`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CameraConfig {
+    /// 7-bit I²C address of the sensor.
+    pub address: u8,
+    /// Refuse to start when the sensor is missing or its chip version is not 0x1324 (else a
+    /// warning, and the `camera` commands answer `unavailable`).
+    pub required: bool,
+}
+
+impl Default for CameraConfig {
+    fn default() -> Self {
+        Self {
+            address: crate::camera::mt9v034::DEFAULT_ADDRESS,
+            required: false,
+        }
+    }
 }
 
 /// Device nodes used on the board (the twin's devroot replaces all of them).
@@ -352,6 +374,13 @@ impl Config {
                 "pipeline.frame_timeout_ms",
                 &p.frame_timeout_ms,
                 "must be at least 20 (one frame is 16.7 ms)",
+            ));
+        }
+        if self.camera.address > 0x7F {
+            return Err(invalid(
+                "camera.address",
+                &self.camera.address,
+                "must be a 7-bit i2c address (0x00-0x7f)",
             ));
         }
         Ok(())

@@ -3,9 +3,11 @@
 //!
 //! The binary is a thin layer over this library: [`cli`] parses the command line and dispatches
 //! to one module per subcommand under [`commands`].
-// `unsafe` is denied (workspace lints) except in `hw::dma`, which starts the DMA-330.
+// `unsafe` is denied (workspace lints) except in `hw::dma`, which starts the DMA-330, and
+// `camera::i2cdev`, which issues the I2C_RDWR ioctl.
 #![deny(unsafe_code)]
 
+pub mod camera;
 pub mod cli;
 pub mod commands;
 pub mod config;

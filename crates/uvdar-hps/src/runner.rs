@@ -112,13 +112,33 @@ pub fn prepare(setup: Setup, target: Target) -> Result<Prepared, CliError> {
         truth,
         scene_seed,
     };
-    let daemon = Daemon::new(backend, Box::new(engine), opts)
+    let camera = open_camera(&paths.i2c, &opts.config.camera)?;
+    let mut daemon = Daemon::new(backend, Box::new(engine), opts)
         .map_err(|e| CliError::failure(e.to_string()))?;
+    daemon.attach_camera(camera);
     Ok(Prepared {
         daemon,
         #[cfg(feature = "twin")]
         twin,
     })
+}
+
+/// Open the MT9V034 and check its chip version: refuse per `camera.required`, else warn.
+fn open_camera(
+    path: &Path,
+    c: &crate::config::CameraConfig,
+) -> Result<crate::daemon::camera::CameraLink, CliError> {
+    let (link, checked) = crate::daemon::camera::CameraLink::open(path, c.address);
+    match checked {
+        Ok(()) => tracing::info!(bus = %path.display(), address = c.address, "mt9v034 found"),
+        Err(e) if c.required => {
+            return Err(CliError::failure(format!(
+                "start-up refused: {e} (camera.required is set)"
+            )))
+        }
+        Err(e) => tracing::warn!(error = %e, "camera control unavailable"),
+    }
+    Ok(link)
 }
 
 /// Load the configuration file, or the defaults when none is given.

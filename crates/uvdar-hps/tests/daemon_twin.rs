@@ -95,8 +95,8 @@ mod tests {
             code(h.call("record.stop", Value::Null).unwrap_err()),
             ErrorCode::Unavailable
         );
-        let e = h.call("camera.exposure", json!({"rows": 100})).unwrap_err();
-        assert_eq!(code(e), ErrorCode::Unavailable);
+        let e = h.call("camera.exposure", json!({"rows": 0})).unwrap_err();
+        assert_eq!(code(e), ErrorCode::InvalidArgument);
         for bad in [
             json!({}),
             json!({"frames": 0, "png": "/tmp/x"}),

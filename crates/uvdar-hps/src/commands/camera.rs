@@ -1,7 +1,10 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! `uvdar-hps camera exposure|aec|flip …`: the MT9V034 over I2C, through the daemon.
 //!
-//! Not implemented in this build: the daemon answers `unavailable` and this command exits 1.
+//! The daemon owns the sensor (`device.i2c`, or the twin's `DEVROOT/i2c-1.sock`); every
+//! subcommand prints the camera's settings afterwards as one JSON line:
+//! `{"chip_version":"0x1324","exposure_rows":N,"aec":bool,"flip":"none|h|v|hv"}`.
+//! Exit codes: 2 for a refused value, 1 when the camera is unavailable or the bus fails.
 
 use serde_json::json;
 
@@ -28,20 +31,21 @@ pub enum CameraAction {
         #[command(flatten)]
         control: ControlArgs,
     },
-    /// Automatic exposure control on or off.
+    /// Automatic exposure control on or off (MT9V034 register 0xAF bit 0); without a value,
+    /// print it.
     Aec {
         /// `on` or `off`.
         #[arg(value_parser = ["on", "off"])]
-        state: String,
+        state: Option<String>,
         /// Control socket.
         #[command(flatten)]
         control: ControlArgs,
     },
-    /// Image flip.
+    /// Image flip (register 0x0D: `h` column flip, `v` row flip); without a value, print it.
     Flip {
         /// `none`, `h`, `v` or `hv`.
         #[arg(value_parser = ["none", "h", "v", "hv"])]
-        mode: String,
+        mode: Option<String>,
         /// Control socket.
         #[command(flatten)]
         control: ControlArgs,
@@ -55,7 +59,8 @@ pub fn run(args: CameraArgs) -> CliResult {
             ("camera.exposure", json!({ "rows": rows }), control)
         }
         CameraAction::Aec { state, control } => {
-            ("camera.aec", json!({ "on": state == "on" }), control)
+            let on = state.map(|s| s == "on");
+            ("camera.aec", json!({ "on": on }), control)
         }
         CameraAction::Flip { mode, control } => ("camera.flip", json!({ "mode": mode }), control),
     };

@@ -90,9 +90,7 @@ impl<B: Backend> Daemon<B> {
                 self.reload();
                 Ok(thresholds_json(self.thresholds))
             }
-            c if c.starts_with("camera.") => Err(ControlError::unavailable(
-                "camera control (mt9v034 over i2c) is not implemented in this build",
-            )),
+            c if c.starts_with("camera.") => self.cmd_camera(c, r.args),
             other => Err(ControlError::new(
                 ErrorCode::UnknownCommand,
                 format!("unknown command {other:?}"),

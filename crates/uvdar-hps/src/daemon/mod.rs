@@ -14,6 +14,7 @@
 //! thread that answers through [`Completion`].
 
 pub mod backend;
+pub mod camera;
 mod control;
 mod grab;
 pub mod ht4d_engine;
@@ -70,6 +71,7 @@ pub struct Daemon<B: Backend> {
     play: Option<play::Player>,
     last_status_record: Instant,
     started: Instant,
+    camera: camera::CameraLink,
 }
 
 impl<B: Backend> std::fmt::Debug for Daemon<B> {
@@ -145,7 +147,13 @@ impl<B: Backend> Daemon<B> {
             play: None,
             last_status_record: now,
             started: now,
+            camera: camera::CameraLink::absent("no camera bus attached"),
         })
+    }
+
+    /// Attach the camera (opened and checked by the caller, see [`camera::CameraLink::open`]).
+    pub fn attach_camera(&mut self, link: camera::CameraLink) {
+        self.camera = link;
     }
 
     /// A handle that stops the loop from another thread.

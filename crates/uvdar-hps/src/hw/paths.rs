@@ -12,6 +12,8 @@ pub struct DevicePaths {
     pub mem: PathBuf,
     /// u-dma-buf attribute directory (`phys_addr`, `size`, `sync_*`).
     pub udmabuf_attrs: PathBuf,
+    /// The camera's I²C bus: the i2c-dev node, or the twin's socket.
+    pub i2c: PathBuf,
     /// True on the twin (the name reported by `status`).
     pub twin: bool,
 }
@@ -23,6 +25,7 @@ impl DevicePaths {
             irq: c.irq.clone(),
             mem: c.mem.clone(),
             udmabuf_attrs: Path::new("/sys/class/u-dma-buf").join(&c.udmabuf),
+            i2c: c.i2c.clone(),
             twin: false,
         }
     }
@@ -33,6 +36,7 @@ impl DevicePaths {
             irq: root.join("uvdar-irq.sock"),
             mem: root.join("mem"),
             udmabuf_attrs: root.join("udmabuf0"),
+            i2c: root.join("i2c-1.sock"),
             twin: true,
         }
     }

@@ -1,0 +1,170 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! `camera.*` control requests: the MT9V034's exposure, AEC and flip over I²C.
+//!
+//! The sensor is opened and its chip version checked at start-up ([`CameraLink::open`]); when
+//! that fails the daemon still runs (unless `camera.required`) and every `camera.*` request
+//! tries again, so a sensor powered up late or a bus error heals without a restart. Values are
+//! validated before the bus is touched: a refused request changes nothing. Transfers are a few
+//! bytes at 100–400 kHz (well under a millisecond on the board; the twin's socket times out
+//! after 1 s), so they run on the event loop.
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+use serde_json::{json, Value};
+
+use super::backend::Backend;
+use super::Daemon;
+use crate::camera::mt9v034::{check_exposure, CameraError, CHIP_VERSION};
+use crate::camera::{open_bus, Flip, Mt9v034};
+use crate::control::protocol::{args, ControlError};
+
+/// The camera as the daemon holds it: the sensor when it answered, else why not.
+#[derive(Debug)]
+pub struct CameraLink {
+    path: PathBuf,
+    addr: u8,
+    sensor: Option<Mt9v034>,
+    why: String,
+}
+
+impl CameraLink {
+    /// No camera configured (tests, and daemons built without one).
+    pub fn absent(why: impl Into<String>) -> Self {
+        Self {
+            path: PathBuf::new(),
+            addr: 0,
+            sensor: None,
+            why: why.into(),
+        }
+    }
+
+    /// Open the bus and check the chip version; the error says what is wrong.
+    pub fn open(path: &Path, addr: u8) -> (Self, Result<(), CameraError>) {
+        let mut link = Self {
+            path: path.to_owned(),
+            addr,
+            sensor: None,
+            why: String::new(),
+        };
+        let r = link.connect();
+        (link, r)
+    }
+
+    fn connect(&mut self) -> Result<(), CameraError> {
+        let r = open_bus(&self.path)
+            .map_err(CameraError::from)
+            .and_then(|bus| {
+                let mut s = Mt9v034::new(bus, self.addr);
+                s.check_chip().map(|_| s)
+            });
+        match r {
+            Ok(s) => {
+                self.sensor = Some(s);
+                Ok(())
+            }
+            Err(e) => {
+                self.why = e.to_string();
+                Err(e)
+            }
+        }
+    }
+
+    /// The sensor, reconnecting if needed.
+    fn sensor(&mut self) -> Result<&mut Mt9v034, ControlError> {
+        if self.sensor.is_none() && !self.path.as_os_str().is_empty() {
+            let _ = self.connect();
+        }
+        let why = &self.why;
+        self.sensor
+            .as_mut()
+            .ok_or_else(|| ControlError::unavailable(format!("camera unavailable: {why}")))
+    }
+
+    /// Run `f` on the sensor; a bus failure drops the connection (the next request reopens).
+    fn with<T>(
+        &mut self,
+        f: impl FnOnce(&mut Mt9v034) -> Result<T, CameraError>,
+    ) -> Result<T, ControlError> {
+        let r = f(self.sensor()?);
+        r.map_err(|e| {
+            if matches!(e, CameraError::Bus(_)) {
+                self.why = e.to_string();
+                self.sensor = None;
+            }
+            match e {
+                CameraError::ExposureRange { .. } | CameraError::BadFlip { .. } => {
+                    ControlError::invalid(e.to_string())
+                }
+                _ => ControlError::failed(e.to_string()),
+            }
+        })
+    }
+
+    /// The settings the commands report.
+    fn state(&mut self) -> Result<Value, ControlError> {
+        self.with(|s| {
+            Ok(json!({
+                "chip_version": format!("{CHIP_VERSION:#06x}"),
+                "exposure_rows": s.exposure()?,
+                "aec": s.aec()?,
+                "flip": s.flip()?.name(),
+            }))
+        })
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ExposureArgs {
+    rows: Option<i64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct AecArgs {
+    on: Option<bool>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FlipArgs {
+    mode: Option<String>,
+}
+
+impl<B: Backend> Daemon<B> {
+    /// `camera.exposure`, `camera.aec`, `camera.flip` (without a value: report) and `camera.get`.
+    pub(super) fn cmd_camera(&mut self, cmd: &str, a: Value) -> Result<Value, ControlError> {
+        let cam = &mut self.camera;
+        match cmd {
+            "camera.get" => {}
+            "camera.exposure" => {
+                let a: ExposureArgs = args(cmd, a)?;
+                if let Some(rows) = a.rows {
+                    check_exposure(rows).map_err(|e| ControlError::invalid(e.to_string()))?;
+                    cam.with(|s| s.set_exposure(rows))?;
+                }
+            }
+            "camera.aec" => {
+                let a: AecArgs = args(cmd, a)?;
+                if let Some(on) = a.on {
+                    cam.with(|s| s.set_aec(on))?;
+                }
+            }
+            "camera.flip" => {
+                let a: FlipArgs = args(cmd, a)?;
+                if let Some(mode) = a.mode {
+                    let f = Flip::parse(&mode).map_err(|e| ControlError::invalid(e.to_string()))?;
+                    cam.with(|s| s.set_flip(f))?;
+                }
+            }
+            other => {
+                return Err(ControlError::new(
+                    crate::control::protocol::ErrorCode::UnknownCommand,
+                    format!("unknown command {other:?}"),
+                ))
+            }
+        }
+        cam.state()
+    }
+}
