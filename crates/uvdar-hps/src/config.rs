@@ -101,6 +101,9 @@ pub struct DeviceConfig {
     pub mem: PathBuf,
     /// The u-dma-buf device name (`/dev/<name>`, `/sys/class/u-dma-buf/<name>`).
     pub udmabuf: String,
+    /// How the u-dma-buf is mapped: its device node, cached with explicit syncs (`device`), or
+    /// `/dev/mem` uncached (`mem`, the bring-up fallback).
+    pub udmabuf_access: UdmabufAccess,
     /// The I²C bus of the MT9V034 camera.
     pub i2c: PathBuf,
 }
@@ -111,9 +114,20 @@ impl Default for DeviceConfig {
             irq: "/dev/uvdar-irq".into(),
             mem: "/dev/mem".into(),
             udmabuf: "udmabuf0".into(),
+            udmabuf_access: UdmabufAccess::Device,
             i2c: "/dev/i2c-1".into(),
         }
     }
+}
+
+/// How the daemon maps the u-dma-buf (docs/daemon.md, "u-dma-buf access").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum UdmabufAccess {
+    /// `/dev/<udmabuf>` without `O_SYNC` (cached), synced per transfer by ioctl.
+    Device,
+    /// `/dev/mem` at the buffer's `phys_addr` with `O_SYNC` (uncached, slower reads).
+    Mem,
 }
 
 /// Post-processing of the detection words, as the FPGA ROS driver does it.

@@ -6,7 +6,7 @@
 //! the `dma0` interrupt; [`FrameDma::complete`] then checks the channel without blocking. A
 //! faulted channel is killed and the frame counted lost; the next frame starts afresh.
 //!
-//! This is the crate's only `unsafe`: starting a bus master is unsafe by nature (the DMAC
+//! One of the crate's few `unsafe` modules (with `udmabuf_ioctl` and `camera/i2cdev`): starting a bus master is unsafe by nature (the DMAC
 //! writes memory outside Rust's view), and the invariants are kept by construction here.
 #![allow(unsafe_code)]
 
@@ -90,6 +90,13 @@ impl FrameDma {
             dma330::driver::write_program(buf.bus(), off, &code).map_err(|e| e.to_string())?;
             programs.push(phys(off)?);
         }
+        // The programs went through the cached mapping: clean them to DDR for the DMAC.
+        buf.give_to_device(
+            layout.code_offset(),
+            Layout::CODE_BYTES,
+            super::udmabuf::Direction::ToDevice,
+        )
+        .map_err(|e| e.to_string())?;
         // A channel left running by a previous daemon would race with ours.
         driver.recover(channel).map_err(|e| e.to_string())?;
         Ok(Self {
@@ -101,19 +108,33 @@ impl FrameDma {
         })
     }
 
-    /// Start copying the BRAM (holding `frame`) into `slot`; false if a copy is still running.
-    pub fn start(&mut self, frame: u32, slot: usize) -> Result<bool, DmaError> {
+    /// Start copying the BRAM (holding `frame`) into `slot` of `buf` (at byte `slot_offset`);
+    /// false if a copy is still running. The slot is handed to the device first (platform.md
+    /// §C step 1); [`super::HwBackend`] syncs it for the CPU when the copy is done.
+    pub fn start(
+        &mut self,
+        buf: &UdmaBuf,
+        frame: u32,
+        slot: usize,
+        slot_offset: usize,
+    ) -> Result<bool, String> {
         if self.busy.is_some() {
             return Ok(false);
         }
         let program = self.programs[slot % self.programs.len()];
-        // SAFETY: the program at `program` was generated and written at open() into the
-        // u-dma-buf's microcode area, which nothing else writes, and ends with DMAEND. It reads
-        // the frame BRAM window and writes exactly one frame slot of the u-dma-buf; the daemon
-        // does not read that slot until `complete` reports the copy done (`busy` guards it),
-        // and no Rust reference into the mapping exists (MmioRegion accesses are volatile).
-        // The buffer is mapped uncached, so no cache maintenance is needed.
-        unsafe { self.driver.start(self.channel, program, Some(self.event))? };
+        let (driver, channel, event) = (&self.driver, self.channel, self.event);
+        buf.device_write(slot_offset, fpga_regs::map::FRAME_BYTES, || {
+            // SAFETY: the program at `program` was generated and written at open() into the
+            // u-dma-buf's microcode area, which nothing else writes, and cleaned to DDR; it
+            // ends with DMAEND. It reads the frame BRAM window and writes exactly one frame
+            // slot of the u-dma-buf, which `device_write` has just handed to the device (cache
+            // lines invalidated); the daemon does not read that slot until `complete` reports
+            // the copy done and the slot is synced for the CPU (`busy` guards it), and no Rust
+            // reference into the mapping exists (MmioRegion accesses are volatile).
+            unsafe { driver.start(channel, program, Some(event)) }
+        })
+        .map_err(|e| e.to_string())?
+        .map_err(|e: DmaError| e.to_string())?;
         self.busy = Some(InFlight { frame, slot });
         Ok(true)
     }

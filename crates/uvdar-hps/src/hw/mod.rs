@@ -5,7 +5,8 @@
 //! |-----------------|-----------------------------------------|-------------------------|
 //! | interrupts      | `/dev/uvdar-irq` (uvdar_irq char device)| `DEVROOT/uvdar-irq.sock`|
 //! | registers, BRAM | `/dev/mem` (CAP_SYS_RAWIO)              | `DEVROOT/mem`           |
-//! | u-dma-buf       | `/sys/class/u-dma-buf/udmabuf0` + mem   | `DEVROOT/udmabuf0` + mem|
+//! | u-dma-buf       | `/dev/udmabuf0` (cached, sync ioctls)   | `DEVROOT/mem` at phys   |
+//! | u-dma-buf attrs | `/sys/class/u-dma-buf/udmabuf0`         | `DEVROOT/udmabuf0`      |
 //!
 //! Start-up refuses, with a message naming the device, a missing node, missing permissions, a
 //! bitstream that is not the UVDAR design, and a u-dma-buf too small for the rings.
@@ -14,6 +15,7 @@ mod dma;
 mod layout;
 mod paths;
 mod udmabuf;
+mod udmabuf_ioctl;
 
 use std::path::Path;
 use std::time::Duration;
@@ -27,7 +29,8 @@ use uvdar_irq::{Event, IrqDevice};
 
 pub use self::layout::Layout;
 pub use self::paths::DevicePaths;
-pub use self::udmabuf::UdmaBuf;
+use self::udmabuf::Direction;
+pub use self::udmabuf::{UdmaBuf, UdmabufMap};
 use crate::daemon::backend::{Backend, BackendError, DetectionFrame, HwEvent};
 use crate::thresholds::Thresholds;
 
@@ -129,7 +132,7 @@ impl HwBackend {
                 needed: layout.total() as u64,
             });
         }
-        let buf = UdmaBuf::open(&paths.mem, &paths.udmabuf_attrs, phys, layout.total())?;
+        let buf = UdmaBuf::open(&paths.udmabuf, &paths.udmabuf_attrs, phys, layout.total())?;
         let dma_line = irq.line(DMA_LINE).ok().map(|l| l.index);
         let dma = match dma_line.map(|_| dma::FrameDma::open(&paths.mem, &buf, &layout)) {
             Some(Ok(d)) => Some(d),
@@ -174,6 +177,15 @@ impl HwBackend {
         let addr = u32::try_from(self.buf.phys() + self.layout.det_offset() as u64)
             .map_err(|_| BackendError::Unsupported("u-dma-buf above 4 GiB".into()))?;
         f.set_det_buffer(addr, det).map_err(bus)?;
+        // The FPGA writes the detection ring round-robin: all of it belongs to the device
+        // until a slot's interrupt; each slot is handed back after it was read.
+        self.buf
+            .give_to_device(
+                self.layout.det_offset(),
+                Self::det_slot_bytes() * usize::from(Layout::DET_SLOTS),
+                Direction::FromDevice,
+            )
+            .map_err(|e| BackendError::Dma(e.to_string()))?;
         f.ack_irq(IrqSet::ALL).map_err(bus)?;
         f.set_irq_mask(IrqSet::ALL).map_err(bus)?;
         let c = Control {
@@ -182,6 +194,10 @@ impl HwBackend {
             pause: false,
         };
         f.set_control(c).map_err(bus)
+    }
+
+    fn det_slot_bytes() -> usize {
+        usize::from(Layout::DET_SLOT_WORDS) * 4
     }
 
     fn line_name(&self, line: u32) -> &str {
@@ -193,14 +209,12 @@ impl HwBackend {
         self.fpga.ack_irq(IrqSet::FRAME).map_err(bus)?;
         let slot = self.next_slot;
         if let Some(d) = self.dma.as_mut() {
-            match d.start(frame, slot) {
+            match d.start(&self.buf, frame, slot, self.layout.slot_offset(slot)) {
                 Ok(true) => self.next_slot = (slot + 1) % self.layout.slots(),
                 Ok(false) => out.push(HwEvent::FrameSkipped { frame }),
                 Err(e) => {
                     d.stop();
-                    out.push(HwEvent::DmaFault {
-                        message: e.to_string(),
-                    });
+                    out.push(HwEvent::DmaFault { message: e });
                     out.push(HwEvent::FrameSkipped { frame });
                 }
             }
@@ -222,12 +236,23 @@ impl HwBackend {
         let Some(d) = self.dma.as_mut() else { return };
         match d.complete() {
             dma::Completion::Done(job) => {
-                self.buf
-                    .sync_for_cpu(self.layout.slot_offset(job.slot), map::FRAME_BYTES);
-                out.push(HwEvent::Frame {
-                    frame: job.frame,
-                    slot: job.slot,
-                });
+                // Step 3 of the protocol: invalidate before anyone reads the slot.
+                let off = self.layout.slot_offset(job.slot);
+                match self
+                    .buf
+                    .take_for_cpu(off, map::FRAME_BYTES, Direction::FromDevice)
+                {
+                    Ok(()) => out.push(HwEvent::Frame {
+                        frame: job.frame,
+                        slot: job.slot,
+                    }),
+                    Err(e) => {
+                        out.push(HwEvent::DmaFault {
+                            message: e.to_string(),
+                        });
+                        out.push(HwEvent::FrameSkipped { frame: job.frame });
+                    }
+                }
             }
             dma::Completion::Fault(job, message) => {
                 out.push(HwEvent::DmaFault { message });
@@ -243,9 +268,12 @@ impl HwBackend {
         let count = usize::from(last.count).min(usize::from(Layout::DET_SLOT_WORDS) - 1);
         let slot = usize::from(last.slot) % usize::from(Layout::DET_SLOTS);
         self.words.resize(count, 0);
-        let off = self.layout.det_offset() + slot * usize::from(Layout::DET_SLOT_WORDS) * 4;
-        self.buf.sync_for_cpu(off, count * 4);
-        self.buf.read_words(off, &mut self.words)?;
+        let off = self.layout.det_offset() + slot * Self::det_slot_bytes();
+        self.buf.read_words_after_device(off, &mut self.words)?;
+        // Back to the FPGA for its next round over the ring.
+        self.buf
+            .give_to_device(off, Self::det_slot_bytes(), Direction::FromDevice)
+            .map_err(|e| BackendError::Dma(e.to_string()))?;
         // Frames the FPGA dropped so far also advanced every LED's blink sequence.
         let dropped = self.fpga.dropped_frames().map_err(bus)?;
         out.push(HwEvent::Detections(DetectionFrame {
@@ -345,9 +373,8 @@ impl Backend for HwBackend {
         if slot >= self.layout.slots() {
             return None;
         }
+        // The slot was synced for the CPU when its copy completed (on_dma).
         let mut px = vec![0u8; map::FRAME_BYTES];
-        self.buf
-            .sync_for_cpu(self.layout.slot_offset(slot), px.len());
         self.buf
             .read_bytes(self.layout.slot_offset(slot), &mut px)
             .ok()?;

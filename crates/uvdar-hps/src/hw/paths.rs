@@ -3,13 +3,18 @@
 
 use std::path::{Path, PathBuf};
 
+use super::udmabuf::UdmabufMap;
+use crate::config::UdmabufAccess;
+
 /// Where the backend finds its devices.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct DevicePaths {
     /// Interrupt endpoint: the char device, or the twin's socket.
     pub irq: PathBuf,
-    /// Physical memory (registers, frame BRAM, and the u-dma-buf when `udmabuf_dev` is None).
+    /// Physical memory (register windows, frame BRAM).
     pub mem: PathBuf,
+    /// How the u-dma-buf is mapped and synced.
+    pub udmabuf: UdmabufMap,
     /// u-dma-buf attribute directory (`phys_addr`, `size`, `sync_*`).
     pub udmabuf_attrs: PathBuf,
     /// The camera's I²C bus: the i2c-dev node, or the twin's socket.
@@ -24,20 +29,48 @@ impl DevicePaths {
         Self {
             irq: c.irq.clone(),
             mem: c.mem.clone(),
+            udmabuf: match c.udmabuf_access {
+                UdmabufAccess::Device => UdmabufMap::Device(Path::new("/dev").join(&c.udmabuf)),
+                UdmabufAccess::Mem => UdmabufMap::DevMem(c.mem.clone()),
+            },
             udmabuf_attrs: Path::new("/sys/class/u-dma-buf").join(&c.udmabuf),
             i2c: c.i2c.clone(),
             twin: false,
         }
     }
 
-    /// A twin devroot's files.
+    /// A twin devroot's files. The u-dma-buf is `DEVROOT/mem` mapped cached at `phys_addr`:
+    /// the twin's DMA writes land there, and its syncs take the board's path (ioctl → `ENOTTY`
+    /// → attribute file), so only the map offset differs from `/dev/udmabuf0`.
     pub fn devroot(root: &Path) -> Self {
         Self {
             irq: root.join("uvdar-irq.sock"),
             mem: root.join("mem"),
+            udmabuf: UdmabufMap::PhysFile(root.join("mem")),
             udmabuf_attrs: root.join("udmabuf0"),
             i2c: root.join("i2c-1.sock"),
             twin: true,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::DeviceConfig;
+
+    #[test]
+    fn the_board_maps_the_udmabuf_node_unless_the_mem_fallback_is_chosen() {
+        let mut c = DeviceConfig::default();
+        let p = DevicePaths::board(&c);
+        assert_eq!(p.udmabuf, UdmabufMap::Device("/dev/udmabuf0".into()));
+        assert_eq!(p.udmabuf_attrs, Path::new("/sys/class/u-dma-buf/udmabuf0"));
+        c.udmabuf_access = UdmabufAccess::Mem;
+        assert_eq!(
+            DevicePaths::board(&c).udmabuf,
+            UdmabufMap::DevMem("/dev/mem".into())
+        );
+        let t = DevicePaths::devroot(Path::new("/tmp/dr"));
+        assert_eq!(t.udmabuf, UdmabufMap::PhysFile("/tmp/dr/mem".into()));
     }
 }
