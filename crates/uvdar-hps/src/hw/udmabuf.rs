@@ -10,7 +10,7 @@
 //! 3. `sync_for_cpu` on the range (cache invalidate), then the CPU reads.
 //!
 //! A sync is the u-dma-buf ioctl on the device fd; when the fd answers `ENOTTY` (not a u-dma-buf
-//! node: the twin's `DEVROOT/mem`, or `/dev/mem`) the same value goes as hex text to the
+//! node: the twin's `DEVROOT/mem`, or `/dev/mem`; `ENOSYS` under qemu-user) the same value goes as hex text to the
 //! attribute file (`sync_for_cpu`/`sync_for_device`). `device.udmabuf_access = "mem"` selects
 //! the bring-up fallback: the buffer mapped through `/dev/mem` at its physical address with
 //! `O_SYNC` (uncached); syncs are then still issued but their failure is harmless.
@@ -99,7 +99,7 @@ pub enum SyncError {
         /// Length in bytes.
         len: usize,
     },
-    /// The ioctl failed with something other than `ENOTTY`.
+    /// The ioctl failed with something other than `ENOTTY`/`ENOSYS`.
     #[error("u-dma-buf {what} ioctl on {path} failed: {errno}")]
     Ioctl {
         /// `sync_for_cpu` or `sync_for_device`.
@@ -137,7 +137,7 @@ pub trait CacheSync: std::fmt::Debug + Send {
     fn sync(&self, to: SyncFor, value: u64) -> Result<(), SyncError>;
 }
 
-/// The ioctls on the buffer's fd, falling back to the attribute files after `ENOTTY`.
+/// The ioctls on the buffer's fd, falling back to the attribute files after `ENOTTY`/`ENOSYS`.
 #[derive(Debug)]
 pub struct DeviceSync {
     file: File,
@@ -172,7 +172,7 @@ impl CacheSync for DeviceSync {
             };
             match r {
                 Ok(()) => return Ok(()),
-                Err(nix::errno::Errno::ENOTTY) => {
+                Err(errno) if ioctl::unsupported(errno) => {
                     tracing::info!(path = %self.path.display(), "no u-dma-buf ioctls on this fd, syncing through the attribute files");
                     self.use_attributes.set(true);
                 }

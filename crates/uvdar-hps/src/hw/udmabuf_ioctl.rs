@@ -14,6 +14,13 @@ nix::ioctl_read!(get_dma_addr_raw, b'U', 3, u64);
 nix::ioctl_write_ptr!(set_sync_for_cpu_raw, b'U', 5, u64);
 nix::ioctl_write_ptr!(set_sync_for_device_raw, b'U', 6, u64);
 
+/// Whether an ioctl error means "this fd has no u-dma-buf ioctls": `ENOTTY` from the kernel
+/// for a file that is not a u-dma-buf node, and `ENOSYS` from qemu-user, which answers every
+/// ioctl it does not know so (the armv7 daemon under qemu-arm against the twin).
+pub fn unsupported(errno: nix::errno::Errno) -> bool {
+    matches!(errno, nix::errno::Errno::ENOTTY | nix::errno::Errno::ENOSYS)
+}
+
 /// `U_DMA_BUF_IOCTL_SET_SYNC_FOR_CPU` with the inline `value`.
 pub fn sync_for_cpu(fd: BorrowedFd<'_>, value: u64) -> nix::Result<()> {
     // SAFETY: the fd is borrowed for the call, so it is open; the kernel reads exactly one u64
@@ -55,14 +62,19 @@ mod tests {
     }
 
     #[test]
-    fn a_regular_file_answers_enotty() {
-        // The twin's stand-in (DEVROOT/mem) is a regular file: the fallback relies on ENOTTY.
+    fn a_regular_file_has_no_udmabuf_ioctls() {
+        // The twin's stand-in (DEVROOT/mem) is a regular file: the fallback relies on ENOTTY
+        // (ENOSYS when qemu-user runs the armv7 build).
+        let expected = |e: nix::errno::Errno| {
+            e == nix::errno::Errno::ENOTTY
+                || (cfg!(target_arch = "arm") && e == nix::errno::Errno::ENOSYS)
+        };
         let f = tempfile::tempfile().unwrap();
-        assert_eq!(sync_for_cpu(f.as_fd(), 1), Err(nix::errno::Errno::ENOTTY));
-        assert_eq!(
-            sync_for_device(f.as_fd(), 1),
-            Err(nix::errno::Errno::ENOTTY)
-        );
-        assert_eq!(dma_addr(f.as_fd()), Err(nix::errno::Errno::ENOTTY));
+        assert!(sync_for_cpu(f.as_fd(), 1).is_err_and(expected));
+        assert!(sync_for_device(f.as_fd(), 1).is_err_and(expected));
+        assert!(dma_addr(f.as_fd()).is_err_and(expected));
+        assert!(unsupported(nix::errno::Errno::ENOTTY));
+        assert!(unsupported(nix::errno::Errno::ENOSYS));
+        assert!(!unsupported(nix::errno::Errno::EINVAL));
     }
 }
