@@ -127,11 +127,17 @@ fn serve_one(
         }
         _ => {}
     }
-    // Read the whole request first: the sensor sees a transfer only once it is complete.
+    // Read the whole request first: the sensor sees a transfer only once it is complete. A
+    // timeout inside a request ends the connection (the stream would be out of step), unlike
+    // the idle timeout before a request, which only lets `serve` look at the stop flag.
+    let truncated = |e: std::io::Error| match e.kind() {
+        ErrorKind::WouldBlock | ErrorKind::TimedOut => ErrorKind::UnexpectedEof.into(),
+        _ => e,
+    };
     let mut msgs = Vec::with_capacity(usize::from(count[0]));
     for _ in 0..count[0] {
         let mut head = [0u8; 3];
-        stream.read_exact(&mut head)?;
+        stream.read_exact(&mut head).map_err(truncated)?;
         let [addr, flags, len] = head;
         if addr > 0x7F || flags & !1 != 0 {
             return Ok(Some(vec![STATUS_MALFORMED]));
@@ -139,7 +145,7 @@ fn serve_one(
         let mut data = Vec::new();
         if flags & 1 == 0 {
             data.resize(usize::from(len), 0);
-            stream.read_exact(&mut data)?;
+            stream.read_exact(&mut data).map_err(truncated)?;
         }
         msgs.push((addr, flags & 1 == 1, len, data));
     }
@@ -300,6 +306,15 @@ mod tests {
         let mut rest = Vec::new();
         s.read_to_end(&mut rest).unwrap();
         assert!(rest.is_empty());
+        // A request cut short: the twin gives up on the connection instead of waiting forever
+        // out of step, and writes nothing.
+        let mut s = UnixStream::connect(&path).unwrap();
+        s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+        s.write_all(&[1, 0x48, 0, 3, 0x0B]).unwrap();
+        let mut rest = Vec::new();
+        s.read_to_end(&mut rest).unwrap();
+        assert!(rest.is_empty());
+        assert_eq!(server.sensor().reg(0x0B), 480);
         drop(server);
         assert!(!path.exists());
         let _ = std::fs::remove_dir_all(&dir);

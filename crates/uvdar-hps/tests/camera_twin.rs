@@ -129,6 +129,22 @@ mod tests {
         assert_eq!(regs(&h), before);
     }
 
+    #[test]
+    fn the_camera_address_must_be_7_bit() {
+        let e = Config::parse("[camera]\naddress = 0x90\n", std::path::Path::new("c.toml"))
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "c.toml: camera.address = 144: must be a 7-bit i2c address (0x00-0x7f)"
+        );
+        let c = Config::parse(
+            "[camera]\naddress = 0x4c\nrequired = true\n",
+            "c.toml".as_ref(),
+        )
+        .unwrap();
+        assert_eq!((c.camera.address, c.camera.required), (0x4C, true));
+    }
+
     fn prepare_on(env: &TwinEnv, required: bool) -> Result<runner::Prepared, String> {
         let mut config = Config::default();
         config.camera.required = required;
