@@ -10,5 +10,6 @@ case "$desc" in
 *"ELF 32-bit LSB"*"ARM, EABI5"*) echo "ok: ARM EABI5 executable ($(stat -c %s "$bin") bytes)" ;;
 *) echo "FAIL: not an ARM EABI5 executable"; exit 1 ;;
 esac
-# The board binary runs under qemu-arm (the same ELF, emulated).
-"$bin" --version
+# The board binary runs under qemu-arm (the same ELF, emulated; the same -L/-E as the cargo
+# runner in .cargo/config.toml, see the libc trap there).
+qemu-arm -L /usr/arm-linux-gnueabihf -E LD_LIBRARY_PATH=/usr/arm-linux-gnueabihf/lib "$bin" --version

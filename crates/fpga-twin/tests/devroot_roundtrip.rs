@@ -168,8 +168,17 @@ mod tests {
         assert_eq!(bram, copy);
         assert_eq!(dmac.read32(dma330::regs::INT_EVENT_RIS).unwrap() & 1, 1);
         dmac.write32(dma330::regs::INTCLR, 1).unwrap();
-        twin.step(1).unwrap();
-        assert_eq!(dmac.read32(dma330::regs::INT_EVENT_RIS).unwrap() & 1, 0);
+        // The twin's model thread syncs the DMAC window on its own poll period (200 µs), not
+        // on step(); on a loaded machine that can take a while, so wait with a bound.
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(5);
+        while dmac.read32(dma330::regs::INT_EVENT_RIS).unwrap() & 1 != 0 {
+            assert!(
+                std::time::Instant::now() < deadline,
+                "INTCLR was not applied by the twin within 5 s"
+            );
+            twin.step(1).unwrap();
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
         assert!(twin.stats().dma_steps > 0);
     }
 }
