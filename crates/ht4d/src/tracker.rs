@@ -104,8 +104,8 @@ impl Tracker {
             row_start,
             extent,
             shift,
-            counts: vec![0; w << shift],
-            row_key: vec![0; w],
+            counts: vec![0; (w << shift).max(FIXED_COUNTS)],
+            row_key: vec![0; w.max(FIXED_ROW)],
             epoch: 0,
             pairs: Vec::new(),
             active: Vec::new(),
@@ -169,6 +169,9 @@ impl Tracker {
         // `(epoch + count) << shift` fits in 32 bits whenever `epoch + step ≤ max_epoch`.
         let step = max_count.saturating_add(1);
         let max_epoch = u32::MAX >> shift;
+        // Every index is below `W << shift` resp. `W`: within the fixed arrays, masking is
+        // the identity.
+        let fixed = (w as usize) << shift <= FIXED_COUNTS && w as usize <= FIXED_ROW;
         self.cands.clear();
         self.active.clear();
         let mut next = 0;
@@ -211,14 +214,16 @@ impl Tracker {
                 x_lo = x_lo.min(p.x + dx0);
                 x_hi = x_hi.max(p.x + dx1);
                 let base = ((p.x - c) as isize) << shift;
-                vote_run(
-                    run,
-                    base,
-                    epoch << shift,
-                    zmask,
-                    &mut self.counts,
-                    &mut self.row_key,
-                );
+                let (counts, row_key) = (&mut self.counts[..], &mut self.row_key[..]);
+                match (
+                    <&mut [u32; FIXED_COUNTS]>::try_from(&mut counts[..FIXED_COUNTS]),
+                    <&mut [u32; FIXED_ROW]>::try_from(&mut row_key[..FIXED_ROW]),
+                ) {
+                    (Ok(counts), Ok(row_key)) if fixed => {
+                        vote_run(run, base, epoch << shift, zmask, counts, row_key);
+                    }
+                    _ => vote_run(run, base, epoch << shift, zmask, counts, row_key),
+                }
             }
             let row = (y * w) as usize;
             for x in x_lo.max(0)..=x_hi.min(w - 1) {
@@ -300,23 +305,49 @@ impl Tracker {
 /// this loop's operands onto the stack (28 instead of 21 armv7 instructions per vote); the call
 /// costs a few instructions per mask row.
 #[inline(never)]
-fn vote_run(
+fn vote_run<C: Slots + ?Sized, R: Slots + ?Sized>(
     run: &[u32],
     base: isize,
     base_key: u32,
     zmask: u32,
-    counts: &mut [u32],
-    row_key: &mut [u32],
+    counts: &mut C,
+    row_key: &mut R,
 ) {
     let shift = zmask.count_ones();
     let one = zmask + 1;
     for &off in run {
         let i = (base + off as isize) as usize;
         // `!off & zmask` = zmask − z: smaller cells rank higher among equal counts.
-        let key = counts[i].max(base_key | (!off & zmask)) + one;
-        counts[i] = key;
-        let x = i >> shift;
-        row_key[x] = row_key[x].max(key);
+        let slot = counts.at(i);
+        let key = (*slot).max(base_key | (!off & zmask)) + one;
+        *slot = key;
+        let best = row_key.at(i >> shift);
+        *best = (*best).max(key);
+    }
+}
+
+/// Sizes of the fixed-size key arrays (powers of two) used whenever the image fits: 1 MiB of
+/// keys covers 1024 px × 256 cells (the FPGA configuration: 752 × 256).
+const FIXED_COUNTS: usize = 1 << 18;
+const FIXED_ROW: usize = 1 << 10;
+
+/// Key storage of [`vote_run`]. On a power-of-two array the index is masked instead of
+/// bounds-checked (one `and` instead of a compare and branch per access, in the hot loop);
+/// callers guarantee the index is in range, so the mask never changes it.
+trait Slots {
+    fn at(&mut self, i: usize) -> &mut u32;
+}
+
+impl Slots for [u32] {
+    fn at(&mut self, i: usize) -> &mut u32 {
+        &mut self[i]
+    }
+}
+
+impl<const N: usize> Slots for [u32; N] {
+    fn at(&mut self, i: usize) -> &mut u32 {
+        const { assert!(N.is_power_of_two()) };
+        &mut self[i & (N - 1)]
     }
 }
 
