@@ -13,9 +13,10 @@
 //!   exactly the reference's flattening result ("first strictly greater" over z = the largest
 //!   count, ties to the smallest z), kept up to date with one `max` per vote instead of a scan of
 //!   256 cells per pixel. Voting is branch-free: `key = max(key, B | rank) + (1 << shift)`.
-//! - The row's keys (`W · 2^shift` `u32`, 770 KB for 752 px and 256 cells) are never cleared:
-//!   each row gets a fresh *epoch* `B = e << shift`; any key below `B` is stale and counts as 0.
-//!   Between rows `e` grows by one more than the largest possible count.
+//! - The row's keys (`W · 2^shift` `u32`, a 1 MiB power-of-two array when they fit, so the
+//!   hot loop masks instead of bounds-checking) are never cleared: each row gets a fresh
+//!   *epoch* `B = e << shift`; any key below `B` is stale and counts as 0. Between rows
+//!   `e` grows by one more than the largest possible count.
 //! - Only pixels reaching `hough_thresh` can become peaks (§8), so they are kept as a
 //!   raster-ordered candidate list; nullification and the greedy search work on that list.
 //!
@@ -186,7 +187,7 @@ impl Tracker {
             }
             if max_epoch - self.epoch < step {
                 // Epoch space exhausted (every ~150 computations in the FPGA configuration):
-                // start over from zero; costs one pass over the 770 KB of keys.
+                // start over from zero; costs one pass over the 1 MiB of keys.
                 self.counts.fill(0);
                 self.row_key.fill(0);
                 self.epoch = 0;
