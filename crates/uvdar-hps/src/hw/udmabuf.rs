@@ -127,7 +127,10 @@ pub enum SyncError {
 pub fn sync_value(offset: usize, len: usize, dir: Direction) -> Result<u64, SyncError> {
     let bad = || SyncError::Range { offset, len };
     let off = u32::try_from(offset).map_err(|_| bad())?;
-    let size = u32::try_from(len.next_multiple_of(16)).map_err(|_| bad())?;
+    let size = len
+        .checked_next_multiple_of(16)
+        .and_then(|n| u32::try_from(n).ok())
+        .ok_or_else(bad)?;
     Ok(u64::from(off) << 32 | u64::from(size & 0xFFFF_FFF0) | (dir as u64 & 3) << 2 | 1)
 }
 
@@ -462,12 +465,17 @@ mod tests {
 
     #[test]
     fn sync_ranges_outside_the_inline_fields_are_refused() {
-        let e = sync_value(1 << 32, 16, Direction::FromDevice).unwrap_err();
-        assert!(
-            matches!(e, SyncError::Range { offset, .. } if offset == 1 << 32),
-            "{e}"
-        );
+        // Offsets above 4 GiB exist only where usize is 64-bit.
+        if let Ok(big) = usize::try_from(1u64 << 32) {
+            let e = sync_value(big, 16, Direction::FromDevice).unwrap_err();
+            assert!(
+                matches!(e, SyncError::Range { offset, .. } if offset == big),
+                "{e}"
+            );
+        }
+        // Rounding up would overflow the 32-bit size field (and a 32-bit usize): no panic.
         assert!(sync_value(0, 0xFFFF_FFF1, Direction::FromDevice).is_err());
+        assert!(sync_value(0, usize::MAX, Direction::FromDevice).is_err());
         assert!(sync_value(0xFFFF_FFFF, 0xFFFF_FFF0, Direction::ToDevice).is_ok());
     }
 
