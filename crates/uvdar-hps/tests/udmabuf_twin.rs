@@ -36,10 +36,16 @@ fn is_ring_range(layout: &Layout, off: usize, size: usize) -> bool {
 fn frame_and_detection_traffic_syncs_through_the_twins_attribute_files() {
     let config = Config::default();
     let layout = Layout::new(config.pipeline.ring_slots);
-    let h = common::Harness::start(config);
+    let mut h = common::Harness::start(config);
     let attrs = h.twin.devroot.join("udmabuf0");
     let frames = h.run_frames(6);
     assert_eq!(frames.len(), 6);
+    let status = h.status();
+    assert!(status["frames"].as_u64().unwrap_or(0) >= 6, "{status}");
+    // The daemon stops first (the twin and its devroot stay): a sync write in progress
+    // (truncate, then write) must not be read half-done.
+    h.stop.stop();
+    h.thread.take().unwrap().join().unwrap().unwrap();
     for name in ["sync_for_device", "sync_for_cpu"] {
         let (off, size, dir) = decode(&attrs.join(name));
         assert_eq!(dir, 2, "{name}: direction FROM_DEVICE");
@@ -48,7 +54,4 @@ fn frame_and_detection_traffic_syncs_through_the_twins_attribute_files() {
             "{name}: {off:#x}+{size:#x} is not a ring range"
         );
     }
-    let status = h.status();
-    assert!(status["frames"].as_u64().unwrap_or(0) >= 6, "{status}");
-    h.finish();
 }
