@@ -1,0 +1,134 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! End to end, two processes: `uvdar-hps twin --devroot DIR` and `uvdar-hps run --devroot DIR`
+//! with a systemd notify socket. While frames flow the daemon pings the watchdog; when the twin
+//! process is frozen (SIGSTOP: no more frame interrupts, exactly what a stalled FPGA looks like)
+//! the daemon reports `degraded` and sends no WATCHDOG=1; after SIGCONT the pings resume.
+#![cfg(feature = "twin")]
+
+mod common;
+
+#[cfg(test)]
+mod tests {
+    use std::os::unix::net::UnixDatagram;
+    use std::path::Path;
+    use std::process::{Child, Command, Stdio};
+    use std::time::{Duration, Instant};
+
+    use nix::sys::signal::{kill, Signal};
+    use nix::unistd::Pid;
+
+    use crate::common::binary;
+
+    /// Kills the child on drop so a failing assertion leaves no process behind.
+    struct Reap(Child);
+
+    impl Drop for Reap {
+        fn drop(&mut self) {
+            let pid = Pid::from_raw(self.0.id() as i32);
+            let _ = kill(pid, Signal::SIGCONT);
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+
+    fn state(socket: &Path) -> String {
+        let o = Command::new(binary())
+            .args(["status", "--json", "--control-socket"])
+            .arg(socket)
+            .output()
+            .unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap_or_default();
+        v["state"].as_str().unwrap_or("").to_owned()
+    }
+
+    /// Collect notify messages for `span`; returns how many WATCHDOG=1 arrived.
+    fn pings_during(sd: &UnixDatagram, span: Duration) -> usize {
+        let mut buf = [0u8; 512];
+        let end = Instant::now() + span;
+        let mut pings = 0;
+        while Instant::now() < end {
+            if let Ok(n) = sd.recv(&mut buf) {
+                pings += String::from_utf8_lossy(&buf[..n])
+                    .matches("WATCHDOG=1")
+                    .count();
+            }
+        }
+        pings
+    }
+
+    fn wait_for_state(socket: &Path, want: &str, within: Duration) {
+        let deadline = Instant::now() + within;
+        loop {
+            let s = state(socket);
+            if s == want {
+                return;
+            }
+            assert!(Instant::now() < deadline, "state {s:?}, wanted {want:?}");
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+
+    #[test]
+    fn a_stalled_fpga_stops_the_watchdog_and_degrades_until_frames_return() {
+        let dir = tempfile::tempdir().unwrap();
+        let devroot = dir.path().join("dev");
+        let twin = Reap(
+            Command::new(binary())
+                .args(["twin", "--devroot"])
+                .arg(&devroot)
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .unwrap(),
+        );
+        let deadline = Instant::now() + Duration::from_secs(20);
+        while !devroot.join("uvdar-irq.sock").exists() {
+            assert!(Instant::now() < deadline, "the twin made no devroot");
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        let notify = dir.path().join("notify.sock");
+        let sd = UnixDatagram::bind(&notify).unwrap();
+        sd.set_read_timeout(Some(Duration::from_millis(100)))
+            .unwrap();
+        let socket = dir.path().join("c.sock");
+        let _daemon = Reap(
+            Command::new(binary())
+                .args(["run", "--devroot"])
+                .arg(&devroot)
+                .arg("--control-socket")
+                .arg(&socket)
+                .arg("--recordings")
+                .arg(dir.path().join("rec"))
+                .env("NOTIFY_SOCKET", &notify)
+                .env("WATCHDOG_USEC", "400000")
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .unwrap(),
+        );
+        wait_for_state(&socket, "running", Duration::from_secs(20));
+        assert!(
+            pings_during(&sd, Duration::from_secs(1)) >= 2,
+            "the watchdog is fed while frames flow"
+        );
+
+        let twin_pid = Pid::from_raw(twin.0.id() as i32);
+        kill(twin_pid, Signal::SIGSTOP).unwrap();
+        wait_for_state(&socket, "degraded", Duration::from_secs(10));
+        // Drain what was sent before the state changed, then watch a full second.
+        pings_during(&sd, Duration::from_millis(300));
+        assert_eq!(
+            pings_during(&sd, Duration::from_secs(1)),
+            0,
+            "no watchdog ping while no frames arrive"
+        );
+        assert_eq!(state(&socket), "degraded");
+
+        kill(twin_pid, Signal::SIGCONT).unwrap();
+        wait_for_state(&socket, "running", Duration::from_secs(10));
+        assert!(
+            pings_during(&sd, Duration::from_secs(1)) >= 2,
+            "the pings resume once frames flow again"
+        );
+    }
+}
