@@ -32,8 +32,18 @@ fn run(args: &[&str]) -> Output {
 
 fn replay(dir: &std::path::Path, stream: &std::path::Path, extra: &[&str]) -> Output {
     let (c, s) = (dir.join("config.json"), dir.join("sequences.txt"));
-    let mut args = vec!["ht4d", "replay", "--config", c.to_str().unwrap()];
-    args.extend(["--sequences", s.to_str().unwrap()]);
+    replay_files(&c, &s, stream, extra)
+}
+
+/// `ht4d replay` with an explicit config, sequence file and stream.
+fn replay_files(
+    config: &std::path::Path,
+    sequences: &std::path::Path,
+    stream: &std::path::Path,
+    extra: &[&str],
+) -> Output {
+    let mut args = vec!["ht4d", "replay", "--config", config.to_str().unwrap()];
+    args.extend(["--sequences", sequences.to_str().unwrap()]);
     args.extend(extra);
     args.push(stream.to_str().unwrap());
     run(&args)
@@ -138,27 +148,11 @@ fn invalid_config_is_bad_data() {
     let dir = scene("s01_static_single");
     let cfg = tmp("cfg.json", "{\"pitch_steps\": 32}");
     let (s, st) = (dir.join("sequences.txt"), dir.join("stream.jsonl"));
-    let args = [
-        "ht4d",
-        "replay",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--sequences",
-        s.to_str().unwrap(),
-    ];
-    let out = run(&[&args[..], &[st.to_str().unwrap()]].concat());
+    let out = replay_files(&cfg, &s, &st, &[]);
     assert_eq!(out.status.code(), Some(3));
     assert!(String::from_utf8_lossy(&out.stderr).contains("pitch_steps"));
     let cfg = tmp("cfg2.json", "{\n\"accumulator_length\": 14,\n\"typo\": 1}");
-    let args = [
-        "ht4d",
-        "replay",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--sequences",
-        s.to_str().unwrap(),
-    ];
-    let out = run(&[&args[..], &[st.to_str().unwrap()]].concat());
+    let out = replay_files(&cfg, &s, &st, &[]);
     assert_eq!(out.status.code(), Some(3));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains(&format!("{}:3:", cfg.display())), "{err}");
@@ -169,15 +163,7 @@ fn bad_sequence_file_names_the_line() {
     let dir = scene("s01_static_single");
     let seq = tmp("seq.txt", "0,1,1,0,1,0,0,1,1,0,1,0,0,1\n0,1\n");
     let (c, st) = (dir.join("config.json"), dir.join("stream.jsonl"));
-    let args = [
-        "ht4d",
-        "replay",
-        "--config",
-        c.to_str().unwrap(),
-        "--sequences",
-        seq.to_str().unwrap(),
-    ];
-    let out = run(&[&args[..], &[st.to_str().unwrap()]].concat());
+    let out = replay_files(&c, &seq, &st, &[]);
     assert_eq!(out.status.code(), Some(3));
     assert!(String::from_utf8_lossy(&out.stderr).contains("line 2"));
 }
