@@ -30,19 +30,34 @@ if ((n < 7)); then
     exit 1
 fi
 
+# run_logged WHAT CMD...: runs CMD with its output in $LAB/<WHAT>.log; on failure shows the
+# log's end and the exit code, so a panic or a build error is visible in the step's output.
+run_logged() {
+    local what=$1 rc=0
+    shift
+    RUST_BACKTRACE=1 "$@" >"$LAB/$what.log" 2>&1 || rc=$?
+    if ((rc != 0)); then
+        tail -n 40 "$LAB/$what.log"
+        echo "60-recordings-python: $what failed (exit $rc): $*"
+        echo "0 passed, 1 failed"
+        exit 1
+    fi
+    tail -n 3 "$LAB/$what.log"
+}
+
 # 2. A file cut at 60 % and repaired by the CLI.
-cargo build -q --locked -p uvdar-hps
+run_logged build-uvdar-hps cargo build --locked -p uvdar-hps
 bin=$(cargo metadata --format-version 1 --no-deps | python3 -c 'import json,sys; print(json.load(sys.stdin)["target_directory"])')/debug/uvdar-hps
 size=$(stat -c %s "$out/handle_lz4.mcap")
 head -c $((size * 6 / 10)) "$out/handle_lz4.mcap" >"$LAB/cut.mcap.tmp"
-"$bin" review recover "$LAB/cut.mcap.tmp" "$out/cli_recovered.mcap"
+run_logged review-recover "$bin" review recover "$LAB/cut.mcap.tmp" "$out/cli_recovered.mcap"
 echo '{"frames_at_least": 1, "first_frame": 0}' >"$out/cli_recovered.json"
 rm -f "$LAB/cut.mcap.tmp"
 
 # 3. The daemon's own recording (twin scene, 2 s).
 if "$bin" demo --help >/dev/null 2>&1; then
     rm -rf "$LAB/demo-rec"
-    "$bin" demo --seconds 2 --fast --out "$LAB/demo-rec" | tail -n 3
+    run_logged demo "$bin" demo --seconds 2 --fast --out "$LAB/demo-rec"
     for f in "$LAB"/demo-rec/*.mcap; do cp "$f" "$out/demo_$(basename "$f")"; done
     echo '{"frames_at_least": 100}' >"$out/demo_expect.json"
     for f in "$out"/demo_*.mcap; do cp "$out/demo_expect.json" "${f%.mcap}.json"; done

@@ -261,8 +261,15 @@ impl Pipeline {
             Some(t) if now.duration_since(t) > self.frame_timeout => Some(now.duration_since(t)),
             Some(_) => None,
         };
+        let in_grace = now.duration_since(self.started) <= self.frame_timeout * 4;
+        // Detections (PIO + interrupt) can arrive before the first image has been stored by
+        // DMA; until both have been seen once, the start-up grace applies to each.
+        let first_image_pending = camera && self.last_image.is_none();
+        if first_image_pending && self.last_detections.is_some() && in_grace {
+            return (State::Starting, Some("waiting for the first frame".into()));
+        }
         if self.counters.frames == 0 && self.last_detections.is_none() {
-            if now.duration_since(self.started) <= self.frame_timeout * 4 {
+            if in_grace {
                 return (State::Starting, Some("waiting for the first frame".into()));
             }
             return (State::Degraded, Some("no frame since start".into()));
@@ -449,6 +456,30 @@ mod tests {
         );
         assert_eq!(p.slot_of(0), Some(0));
         assert_eq!(p.slot_frame(1), None);
+    }
+
+    #[test]
+    fn detections_before_the_first_image_are_still_starting_not_degraded() {
+        let t0 = Instant::now();
+        let cfg = Config::default();
+        let mut p = Pipeline::new(&cfg, t0).unwrap();
+        p.on_event(det(0, vec![]), t0);
+        assert_eq!(
+            p.state(t0, true),
+            (State::Starting, Some("waiting for the first frame".into()))
+        );
+        assert_eq!(p.state(t0, false), (State::Running, None));
+        let (s, why) = p.state(t0 + Duration::from_secs(3), true);
+        assert_eq!(s, State::Degraded, "the grace ends: {why:?}");
+        p.on_event(
+            HwEvent::Frame { frame: 0, slot: 0 },
+            t0 + Duration::from_secs(3),
+        );
+        assert_eq!(
+            p.state(t0 + Duration::from_secs(3), true).0,
+            State::Degraded,
+            "detections are stale by now"
+        );
     }
 
     #[test]
