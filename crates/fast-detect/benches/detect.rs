@@ -23,11 +23,7 @@ fn main() {
         .skip(1)
         .find_map(|a| a.parse().ok())
         .unwrap_or(300);
-    let base = std::env::var_os("UVDAR_VECTORS")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/vectors")
-        });
+    let base = test_vectors::root();
     let mut dirs: Vec<PathBuf> = match std::fs::read_dir(base.join("fast")) {
         Ok(rd) => rd
             .filter_map(|e| e.ok().map(|e| e.path()))

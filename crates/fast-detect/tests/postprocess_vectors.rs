@@ -16,12 +16,7 @@ mod tests {
     use fpga_regs::postprocess::{PostConfig, PostProcessor};
 
     fn vectors_dir() -> PathBuf {
-        let base = std::env::var_os("UVDAR_VECTORS")
-            .map(PathBuf::from)
-            .unwrap_or_else(|| {
-                PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/vectors")
-            });
-        base.join("fast")
+        test_vectors::dir("fast")
     }
 
     #[test]

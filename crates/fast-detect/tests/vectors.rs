@@ -12,18 +12,7 @@ mod tests {
     use serde_json::Value;
 
     fn vectors_dir() -> PathBuf {
-        let base = std::env::var_os("UVDAR_VECTORS")
-            .map(PathBuf::from)
-            .unwrap_or_else(|| {
-                PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/vectors")
-            });
-        let dir = base.join("fast");
-        assert!(
-            dir.is_dir(),
-            "FAST vectors not found at {} (set UVDAR_VECTORS)",
-            dir.display()
-        );
-        dir
+        test_vectors::dir("fast")
     }
 
     fn grey(path: &Path) -> (Vec<u8>, usize, usize) {

@@ -16,11 +16,8 @@ fn median(mut v: Vec<Duration>) -> f64 {
 }
 
 fn sequences() -> Sequences {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../../shared/vectors/sequences/TBS-L14-P0.500000-HD3-NO3-NZ3-N21.txt"
-    );
-    Sequences::load(std::path::Path::new(path), false).expect("shared sequence set")
+    let path = test_vectors::dir("sequences").join("TBS-L14-P0.500000-HD3-NO3-NZ3-N21.txt");
+    Sequences::load(&path, false).expect("shared sequence set")
 }
 
 fn main() {

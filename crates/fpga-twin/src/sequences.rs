@@ -152,8 +152,7 @@ mod tests {
 
     #[test]
     fn shared_tbs_l14_set_loads() {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../../shared/vectors/sequences/TBS-L14-P0.500000-HD3-NO3-NZ3-N21.txt");
+        let path = test_vectors::dir("sequences").join("TBS-L14-P0.500000-HD3-NO3-NZ3-N21.txt");
         let s = Sequences::load(&path, false).unwrap();
         assert_eq!(s.len(), 21);
         assert!(s.usable().iter().all(|&i| s.get(i).unwrap().len() == 14));

@@ -5,7 +5,7 @@
 
 #[cfg(test)]
 mod tests {
-    use std::path::{Path, PathBuf};
+    use std::path::PathBuf;
 
     use fpga_regs::postprocess::{PostConfig, PostOutput, PostProcessor};
     use fpga_twin::detector::{StreamingDetector, Thresholds};
@@ -13,7 +13,7 @@ mod tests {
     use serde_json::Value;
 
     fn vectors() -> PathBuf {
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/vectors/fast")
+        test_vectors::dir("fast")
     }
 
     fn thresholds(cfg: &Value) -> Thresholds {

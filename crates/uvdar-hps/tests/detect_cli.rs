@@ -10,18 +10,7 @@ mod tests {
     use std::process::{Command, Output};
 
     fn vectors_dir() -> PathBuf {
-        let base = std::env::var_os("UVDAR_VECTORS")
-            .map(PathBuf::from)
-            .unwrap_or_else(|| {
-                PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/vectors")
-            });
-        let dir = base.join("fast");
-        assert!(
-            dir.is_dir(),
-            "FAST vectors not found at {} (set UVDAR_VECTORS)",
-            dir.display()
-        );
-        dir
+        test_vectors::dir("fast")
     }
 
     fn detect(args: &[&Path]) -> Output {

@@ -9,18 +9,7 @@ use std::process::{Command, Output};
 use serde_json::Value;
 
 fn scene(name: &str) -> PathBuf {
-    let base = std::env::var_os("UVDAR_VECTORS")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/vectors")
-        });
-    let dir = base.join("ht4d").join(name);
-    assert!(
-        dir.is_dir(),
-        "shared vectors not found at {}",
-        dir.display()
-    );
-    dir
+    test_vectors::dir(&format!("ht4d/{name}"))
 }
 
 fn run(args: &[&str]) -> Output {

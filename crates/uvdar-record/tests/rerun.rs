@@ -18,18 +18,7 @@ use uvdar_record::{DetectionWord, FrameRecord, Pixel, RecordingWriter, Topic, Wr
 const FRAMES: usize = 160;
 
 fn scene() -> PathBuf {
-    let base = std::env::var_os("UVDAR_VECTORS")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/vectors")
-        });
-    let dir = base.join("ht4d/s02_moving3");
-    assert!(
-        dir.is_dir(),
-        "reference vectors not found at {}",
-        dir.display()
-    );
-    dir
+    test_vectors::dir("ht4d/s02_moving3")
 }
 
 fn lines(path: &Path) -> Vec<Value> {

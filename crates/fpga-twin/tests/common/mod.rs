@@ -2,13 +2,13 @@
 //! Helpers shared by the twin's integration tests.
 #![allow(dead_code)]
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use fpga_twin::{Scene, SceneConfig, Sequences};
 
-/// The shared vectors directory (`../shared/vectors` next to the repository).
+/// The shared vectors directory (`$UVDAR_VECTORS` or `../shared/vectors` next to the repository).
 pub fn vectors() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/vectors")
+    test_vectors::root()
 }
 
 /// The upstream TBS-L14 set (21 sequences of 14 bits), as the FPGA launch file uses.

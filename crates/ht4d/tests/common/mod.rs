@@ -12,18 +12,7 @@ use serde_json::Value;
 
 /// `$UVDAR_VECTORS/ht4d` or `../shared/vectors/ht4d` next to the repository.
 pub fn vectors_dir() -> PathBuf {
-    let base = std::env::var_os("UVDAR_VECTORS")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/vectors")
-        });
-    let dir = base.join("ht4d");
-    assert!(
-        dir.is_dir(),
-        "shared vectors not found at {} (set UVDAR_VECTORS)",
-        dir.display()
-    );
-    dir
+    test_vectors::dir("ht4d")
 }
 
 pub const SCENES: [&str; 8] = [

@@ -1,0 +1,52 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Where the shared reference vectors are, for the tests and benchmarks of every crate.
+//!
+//! The vectors (`ht4d/`, `fast/`, `sequences/`) live outside the repository: at
+//! `$UVDAR_VECTORS`, or else at `../shared/vectors` beside the repository (the layout of the
+//! project machines and of CI). The path is fixed at compile time relative to this crate, so
+//! binaries built for armv7 and run under qemu-arm find them too.
+#![forbid(unsafe_code)]
+
+use std::path::PathBuf;
+
+/// The vectors' root: `$UVDAR_VECTORS` or `../shared/vectors` beside the repository (it may
+/// not exist).
+pub fn root() -> PathBuf {
+    std::env::var_os("UVDAR_VECTORS")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/vectors")
+        })
+}
+
+/// `root()/part` (e.g. `"fast"`, `"ht4d/s02_moving3"`).
+///
+/// # Panics
+/// If that is not a directory: the tests cannot run without their vectors, and the message
+/// says where they were looked for and how to point elsewhere.
+pub fn dir(part: &str) -> PathBuf {
+    let dir = root().join(part);
+    assert!(
+        dir.is_dir(),
+        "reference vectors not found at {} (set UVDAR_VECTORS to the folder holding ht4d/ and fast/)",
+        dir.display()
+    );
+    dir
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_vectors_are_found_and_hold_both_parts() {
+        assert!(dir("ht4d").join("s01_static_single/stream.jsonl").is_file());
+        assert!(dir("fast").join("f01_basic/image.png").is_file());
+    }
+
+    #[test]
+    #[should_panic(expected = "reference vectors not found at")]
+    fn a_missing_part_is_reported_with_its_path() {
+        dir("no-such-part");
+    }
+}
