@@ -9,25 +9,14 @@
 
 #[cfg(test)]
 mod tests {
-    use std::path::PathBuf;
 
     use fast_detect::{Detector, DetectorConfig};
     use fpga_regs::detection::Detection;
     use fpga_regs::postprocess::{PostConfig, PostProcessor};
 
-    fn vectors_dir() -> PathBuf {
-        test_vectors::dir("fast")
-    }
-
     #[test]
     fn words_plus_postprocess_equal_the_detector_on_every_vector() {
-        let mut dirs: Vec<PathBuf> = std::fs::read_dir(vectors_dir())
-            .expect("FAST vectors (set UVDAR_VECTORS)")
-            .map(|e| e.unwrap().path())
-            .filter(|p| p.join("expected.json").is_file())
-            .collect();
-        dirs.sort();
-        assert!(dirs.len() >= 13);
+        let dirs = test_vectors::fast_frames();
         let cfg = PostConfig {
             merge_distance: 0,
             sun_distance: 25,

@@ -6,14 +6,10 @@
 
 #[cfg(test)]
 mod tests {
-    use std::path::{Path, PathBuf};
+    use std::path::Path;
 
     use fast_detect::{Detector, DetectorConfig, Point};
     use serde_json::Value;
-
-    fn vectors_dir() -> PathBuf {
-        test_vectors::dir("fast")
-    }
 
     fn grey(path: &Path) -> (Vec<u8>, usize, usize) {
         let img = image::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
@@ -61,17 +57,7 @@ mod tests {
 
     #[test]
     fn every_fast_vector_matches_exactly() {
-        let mut dirs: Vec<PathBuf> = std::fs::read_dir(vectors_dir())
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .filter(|p| p.join("expected.json").is_file())
-            .collect();
-        dirs.sort();
-        assert!(
-            dirs.len() >= 13,
-            "expected the 13 shared FAST vectors, found {}",
-            dirs.len()
-        );
+        let dirs = test_vectors::fast_frames();
         let mut failures = Vec::new();
         for dir in &dirs {
             let (img, w, h) = grey(&dir.join("image.png"));

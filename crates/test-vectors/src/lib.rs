@@ -34,6 +34,27 @@ pub fn dir(part: &str) -> PathBuf {
     dir
 }
 
+/// The FAST vector frames (`fast/<frame>/` folders holding an `expected.json`), sorted by name.
+///
+/// # Panics
+/// If the folder is missing or holds fewer than the 13 shared frames.
+pub fn fast_frames() -> Vec<PathBuf> {
+    let fast = dir("fast");
+    let mut dirs: Vec<PathBuf> = std::fs::read_dir(&fast)
+        .unwrap_or_else(|e| panic!("cannot list {}: {e}", fast.display()))
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.join("expected.json").is_file())
+        .collect();
+    dirs.sort();
+    assert!(
+        dirs.len() >= 13,
+        "expected the 13 shared FAST vectors in {}, found {}",
+        fast.display(),
+        dirs.len()
+    );
+    dirs
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -42,6 +63,13 @@ mod tests {
     fn the_vectors_are_found_and_hold_both_parts() {
         assert!(dir("ht4d").join("s01_static_single/stream.jsonl").is_file());
         assert!(dir("fast").join("f01_basic/image.png").is_file());
+    }
+
+    #[test]
+    fn fast_frames_are_sorted_and_complete() {
+        let frames = fast_frames();
+        assert!(frames.windows(2).all(|w| w[0] < w[1]));
+        assert!(frames.iter().any(|f| f.ends_with("f11_two_suns")));
     }
 
     #[test]

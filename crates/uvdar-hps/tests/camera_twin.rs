@@ -12,18 +12,12 @@ mod tests {
 
     use serde_json::{json, Value};
     use uvdar_hps::config::Config;
-    use uvdar_hps::control::{ClientError, ErrorCode};
+    use uvdar_hps::control::ErrorCode;
     use uvdar_hps::runner::{self, Setup, Target};
     use uvdar_hps::twin_env::TwinEnv;
 
+    use crate::common::code;
     use crate::common::{binary, Harness};
-
-    fn code(e: ClientError) -> ErrorCode {
-        match e {
-            ClientError::Daemon(d) => d.code,
-            other => panic!("not a daemon error: {other}"),
-        }
-    }
 
     /// (exposure 0x0B, read mode 0x0D, AEC/AGC 0xAF, writes) in the twin's sensor.
     fn regs(h: &Harness) -> (u16, u16, u16, u64) {

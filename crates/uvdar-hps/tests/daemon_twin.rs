@@ -14,16 +14,10 @@ mod tests {
 
     use serde_json::{json, Value};
     use uvdar_hps::config::Config;
-    use uvdar_hps::control::{ClientError, ErrorCode};
+    use uvdar_hps::control::ErrorCode;
 
+    use crate::common::code;
     use crate::common::Harness;
-
-    fn code(e: ClientError) -> ErrorCode {
-        match e {
-            ClientError::Daemon(d) => d.code,
-            other => panic!("not a daemon error: {other}"),
-        }
-    }
 
     #[test]
     fn steady_stream_is_processed_without_drops_and_identifies_blinkers() {

@@ -52,17 +52,7 @@ mod tests {
 
     #[test]
     fn output_equals_expected_json_for_every_vector() {
-        let mut dirs: Vec<PathBuf> = std::fs::read_dir(vectors_dir())
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .filter(|p| p.join("expected.json").is_file())
-            .collect();
-        dirs.sort();
-        assert!(
-            dirs.len() >= 13,
-            "expected the 13 shared FAST vectors, found {}",
-            dirs.len()
-        );
+        let dirs = test_vectors::fast_frames();
         for dir in dirs {
             let out = detect(&[&dir.join("image.png"), &dir.join("config.json")]);
             assert!(out.status.success(), "{}: {}", dir.display(), stderr(&out));

@@ -113,6 +113,14 @@ impl Drop for Harness {
     }
 }
 
+/// The error code of a daemon's error reply (panics on any other client error).
+pub fn code(e: uvdar_hps::control::ClientError) -> uvdar_hps::control::ErrorCode {
+    match e {
+        uvdar_hps::control::ClientError::Daemon(d) => d.code,
+        other => panic!("not a daemon error: {other}"),
+    }
+}
+
 /// The built binary.
 pub fn binary() -> PathBuf {
     PathBuf::from(env!("CARGO_BIN_EXE_uvdar-hps"))
