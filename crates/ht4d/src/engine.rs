@@ -64,6 +64,29 @@ pub trait Engine {
     fn state_bytes(&self) -> usize;
 }
 
+/// The [`Engine`] methods that only forward to the engine's `core: Core` field, written once
+/// for both engines (use inside `impl Engine for …`).
+macro_rules! forward_to_core {
+    () => {
+        fn config(&self) -> &$crate::Config {
+            &self.core.config
+        }
+
+        fn insert_frame(&mut self, points: &[$crate::Point]) -> Result<(), $crate::FrameError> {
+            self.core.insert_frame(points)
+        }
+
+        fn insert_empty_frames(&mut self, n: u64) {
+            self.core.acc.push_empty(n);
+        }
+
+        fn accumulator_size(&self) -> usize {
+            self.core.acc.len()
+        }
+    };
+}
+pub(crate) use forward_to_core;
+
 /// State shared by both engines.
 #[derive(Debug, Clone)]
 pub(crate) struct Core {

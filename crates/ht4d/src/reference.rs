@@ -8,7 +8,7 @@
 //! upstream's.
 
 use crate::config::Config;
-use crate::engine::{zero_square, Core, Engine, FrameError};
+use crate::engine::{forward_to_core, zero_square, Core, Engine};
 use crate::result::{FlatStats, Results};
 use crate::Point;
 
@@ -128,21 +128,7 @@ impl ReferenceEngine {
 }
 
 impl Engine for ReferenceEngine {
-    fn config(&self) -> &Config {
-        &self.core.config
-    }
-
-    fn insert_frame(&mut self, points: &[Point]) -> Result<(), FrameError> {
-        self.core.insert_frame(points)
-    }
-
-    fn insert_empty_frames(&mut self, n: u64) {
-        self.core.acc.push_empty(n);
-    }
-
-    fn accumulator_size(&self) -> usize {
-        self.core.acc.len()
-    }
+    forward_to_core!();
 
     fn compute(&mut self) -> &Results {
         if self.core.acc.is_empty() {

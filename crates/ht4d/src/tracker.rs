@@ -24,7 +24,7 @@
 //! allocated per frame once the buffers have grown to the largest frame seen.
 
 use crate::config::Config;
-use crate::engine::{Core, Engine, FrameError};
+use crate::engine::{forward_to_core, Core, Engine};
 use crate::result::{FlatStats, Results};
 use crate::Point;
 
@@ -353,21 +353,7 @@ impl<const N: usize> Slots for [u32; N] {
 }
 
 impl Engine for Tracker {
-    fn config(&self) -> &Config {
-        &self.core.config
-    }
-
-    fn insert_frame(&mut self, points: &[Point]) -> Result<(), FrameError> {
-        self.core.insert_frame(points)
-    }
-
-    fn insert_empty_frames(&mut self, n: u64) {
-        self.core.acc.push_empty(n);
-    }
-
-    fn accumulator_size(&self) -> usize {
-        self.core.acc.len()
-    }
+    forward_to_core!();
 
     fn compute(&mut self) -> &Results {
         if self.core.acc.is_empty() {
