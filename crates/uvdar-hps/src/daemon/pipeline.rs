@@ -261,17 +261,16 @@ impl Pipeline {
             Some(t) if now.duration_since(t) > self.frame_timeout => Some(now.duration_since(t)),
             Some(_) => None,
         };
-        let in_grace = now.duration_since(self.started) <= self.frame_timeout * 4;
-        // Detections (PIO + interrupt) can arrive before the first image has been stored by
-        // DMA; until both have been seen once, the start-up grace applies to each.
+        // Detections (PIO + interrupt) can arrive before DMA has stored the first image: the
+        // start-up grace lasts until both have been seen once.
+        let first_detections_pending = self.counters.frames == 0 && self.last_detections.is_none();
         let first_image_pending = camera && self.last_image.is_none();
-        if first_image_pending && self.last_detections.is_some() && in_grace {
+        if (first_detections_pending || first_image_pending)
+            && now.duration_since(self.started) <= self.frame_timeout * 4
+        {
             return (State::Starting, Some("waiting for the first frame".into()));
         }
-        if self.counters.frames == 0 && self.last_detections.is_none() {
-            if in_grace {
-                return (State::Starting, Some("waiting for the first frame".into()));
-            }
+        if first_detections_pending {
             return (State::Degraded, Some("no frame since start".into()));
         }
         if let Some(age) = stale(self.last_detections) {
