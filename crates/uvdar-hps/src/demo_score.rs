@@ -8,23 +8,12 @@
 
 use std::collections::BTreeMap;
 
+use uvdar_record::EmitterRecord;
+
 use crate::daemon::tracker::Blinker;
 
 /// Position tolerance, px.
 pub const TOLERANCE_PX: f64 = 3.0;
-
-/// One LED of the truth.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TruthLed {
-    /// Sequence id.
-    pub id: i32,
-    /// Position.
-    pub x: f64,
-    /// Position.
-    pub y: f64,
-    /// Lit and in the image.
-    pub visible: bool,
-}
 
 /// Accumulated score.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -43,13 +32,13 @@ pub struct Score {
     pub per_id: BTreeMap<i32, (u64, u64)>,
 }
 
-fn near(b: &Blinker, l: &TruthLed) -> bool {
+fn near(b: &Blinker, l: &EmitterRecord) -> bool {
     (f64::from(b.x) - l.x).abs() <= TOLERANCE_PX && (f64::from(b.y) - l.y).abs() <= TOLERANCE_PX
 }
 
 impl Score {
     /// Judge one frame.
-    pub fn add(&mut self, blinkers: &[Blinker], truth: &[TruthLed]) {
+    pub fn add(&mut self, blinkers: &[Blinker], truth: &[EmitterRecord]) {
         self.frames += 1;
         for l in truth.iter().filter(|l| l.visible) {
             let hit = blinkers.iter().any(|b| b.id == l.id && near(b, l));
@@ -103,19 +92,19 @@ mod tests {
     #[test]
     fn recall_and_precision_count_ids_at_the_right_place() {
         let truth = [
-            TruthLed {
+            EmitterRecord {
                 id: 1,
                 x: 100.4,
                 y: 50.0,
                 visible: true,
             },
-            TruthLed {
+            EmitterRecord {
                 id: 2,
                 x: 300.0,
                 y: 200.0,
                 visible: true,
             },
-            TruthLed {
+            EmitterRecord {
                 id: 3,
                 x: 500.0,
                 y: 400.0,

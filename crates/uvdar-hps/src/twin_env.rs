@@ -87,23 +87,29 @@ impl TwinEnv {
         })
     }
 
+    /// The ground truth of `frame` (every emitter, lit or not), if the twin still holds it.
+    pub fn truth(&self, frame: u32) -> Option<Vec<EmitterRecord>> {
+        emitter_records(&self.handle, frame)
+    }
+
     /// A ground-truth function for the recorder (`/twin/truth`).
     pub fn truth_fn(&self) -> TruthFn {
         let h = self.handle.clone();
-        Box::new(move |frame| {
-            h.truth(frame)
-                .map(|t| {
-                    t.emitters
-                        .iter()
-                        .map(|e| EmitterRecord {
-                            id: i32::try_from(e.id).unwrap_or(-1),
-                            x: e.x,
-                            y: e.y,
-                            visible: e.visible(),
-                        })
-                        .collect()
-                })
-                .unwrap_or_default()
-        })
+        Box::new(move |frame| emitter_records(&h, frame).unwrap_or_default())
     }
+}
+
+/// The twin's truth of `frame` in the recorder's form.
+fn emitter_records(handle: &TwinHandle, frame: u32) -> Option<Vec<EmitterRecord>> {
+    handle.truth(frame).map(|t| {
+        t.emitters
+            .iter()
+            .map(|e| EmitterRecord {
+                id: i32::try_from(e.id).unwrap_or(-1),
+                x: e.x,
+                y: e.y,
+                visible: e.visible(),
+            })
+            .collect()
+    })
 }

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 use crate::config::Config;
 use crate::daemon::pipeline::Processed;
-use crate::demo_score::{Score, TruthLed};
+use crate::demo_score::Score;
 use crate::error::{CliError, CliResult};
 use crate::runner::{self, Setup, Target};
 use crate::status::Status;
@@ -85,17 +85,7 @@ pub fn run(args: DemoArgs) -> CliResult {
         if !p.computed || p.detections.frame < WARMUP_FRAMES {
             return;
         }
-        if let Some(t) = twin.handle.truth(p.detections.frame) {
-            let truth: Vec<TruthLed> = t
-                .emitters
-                .iter()
-                .map(|e| TruthLed {
-                    id: i32::try_from(e.id).unwrap_or(-1),
-                    x: e.x,
-                    y: e.y,
-                    visible: e.visible(),
-                })
-                .collect();
+        if let Some(truth) = twin.truth(p.detections.frame) {
             score.add(&p.blinkers, &truth);
         }
     };

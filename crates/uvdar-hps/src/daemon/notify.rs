@@ -35,13 +35,7 @@ impl Notifier {
                 "systemd watchdog enabled"
             );
         }
-        Self {
-            ready_sent: false,
-            last_status: String::new(),
-            watchdog,
-            last_ping: None,
-            pings: 0,
-        }
+        Self::with_watchdog(watchdog)
     }
 
     /// A notifier with a given watchdog interval (tests; production reads the environment).
