@@ -9,14 +9,8 @@
 # Each check prints "ok: ..." or "FAIL: ..."; the status is 1 if any failed.
 # shellcheck disable=SC1091 # written into the initramfs by kmod/test/run
 . /etc/uvt.conf
-fails=0
-ok() { echo "ok: $*"; }
-bad() { echo "FAIL: $*"; fails=$((fails + 1)); }
-t() {
-	desc=$1
-	shift
-	if "$@"; then ok "$desc"; else bad "$desc"; fi
-}
+# shellcheck disable=SC1091 # kmod/test/checks.sh, installed by the host half
+. /lib/checks.sh
 # uvt prints its own ok/FAIL lines; a non-zero exit without a FAIL line is a crash.
 uvt_run() {
 	uvt "$GICD" "$@" > /tmp/uvt.out 2>&1

@@ -67,7 +67,7 @@ for cc in gcc arm-linux-gnueabihf-gcc; do
 		bad "uapi header with $cc"
 	fi
 done
-if shellcheck test/run test/guest.sh test/init "$REPO/scripts/setup.d/20-kernel.sh"; then
+if shellcheck test/run test/guest.sh test/checks.sh test/init "$REPO/scripts/setup.d/20-kernel.sh"; then
 	ok "shellcheck clean (kmod/test scripts, 20-kernel.sh)"
 else
 	bad "shellcheck"

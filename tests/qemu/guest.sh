@@ -7,14 +7,8 @@
 # Each check prints "ok: ..." or "FAIL: ..."; the status is 1 if any failed.
 # shellcheck disable=SC1091 # written into the initramfs by tests/qemu/run-dma
 . /etc/dma.conf
-fails=0
-ok() { echo "ok: $*"; }
-bad() { echo "FAIL: $*"; fails=$((fails + 1)); }
-t() {
-	desc=$1
-	shift
-	if "$@"; then ok "$desc"; else bad "$desc"; fi
-}
+# shellcheck disable=SC1091 # kmod/test/checks.sh, installed by the host half
+. /lib/checks.sh
 
 echo "== $MACHINE: $(uname -r), $(grep -c ^processor /proc/cpuinfo) CPU, $(grep -m1 'CPU part' /proc/cpuinfo)"
 t "kernel release is the headers' ($KREL)" [ "$(uname -r)" = "$KREL" ]
