@@ -172,6 +172,9 @@ impl<B: Backend> Daemon<B> {
                 tracing::error!(error = %e, "recording autostart failed");
             }
         }
+        // Publish "starting" before the first event is handled: however fast the first frame
+        // arrives, systemd sees the daemon start before it sees it ready.
+        self.tick(Instant::now());
         let mut events = Events::with_capacity(64);
         let mut hw = Vec::new();
         let mut next_tick = Instant::now();
@@ -349,15 +352,17 @@ impl<B: Backend> Daemon<B> {
         let camera = self.play.is_none();
         let (state, reason) = self.pipeline.state(now, camera);
         let healthy = state == crate::status::State::Running;
-        if healthy {
-            self.notifier.ready();
-        }
-        self.notifier.tick(now, healthy);
         let line = match &reason {
             Some(r) => format!("{}: {r}", state.name()),
             None => format!("{}: {:.1} fps", state.name(), self.pipeline.fps(now)),
         };
+        // The status line goes first, so systemd (and `systemctl status`) never shows READY
+        // next to a stale "starting" line.
         self.notifier.status(&line);
+        if healthy {
+            self.notifier.ready();
+        }
+        self.notifier.tick(now, healthy);
         if let Some(g) = self.grab.as_mut() {
             if g.expired(now) {
                 self.finish_grab();
