@@ -26,12 +26,14 @@
 mod accumulator;
 pub mod config;
 mod engine;
+mod lazy;
 pub mod mask;
 mod matcher;
 mod reference;
 mod result;
 pub mod sequence;
 mod signal;
+mod slots;
 pub mod tables;
 mod timing;
 mod tracker;

@@ -20,12 +20,21 @@
 //! - Only pixels reaching `hough_thresh` can become peaks (§8), so they are kept as a
 //!   raster-ordered candidate list; nullification and the greedy search work on that list.
 //!
-//! State is O(W·2^shift + W·H bytes) — about 2 MiB for the FPGA configuration — and nothing is
-//! allocated per frame once the buffers have grown to the largest frame seen.
+//! That row engine runs when flattening statistics are asked for (they need every touched
+//! pixel) or when a computation has more voters than the lazy path's byte counters hold (255).
+//! Otherwise the engine takes the lazy path of [`crate::lazy`]: exact values only at the peak
+//! candidates found by block bounds, at the newest frame's points, and at the pixels that stop
+//! being touched (whose index the reference freezes). Both give identical results.
+//!
+//! State for the FPGA configuration is about 5.3 MiB (the lazy path's precomputed tables and
+//! bitmaps, the index matrix, and the row engine's 1 MiB of keys once it has run), measured
+//! by `tests/alloc.rs`; nothing is allocated per frame once the buffers have grown.
 
 use crate::config::Config;
 use crate::engine::{forward_to_core, Core, Engine};
+use crate::lazy::{Candidate, Lazy};
 use crate::result::{FlatStats, Results};
+use crate::slots::Slots;
 use crate::Point;
 
 /// A (frame, point) pair whose mask layer reaches rows `y0..=y1`.
@@ -35,13 +44,6 @@ struct Pair {
     y1: i32,
     t: u32,
     p: Point,
-}
-
-/// A pixel whose flattened maximum reaches `hough_thresh`, in raster order.
-#[derive(Debug, Clone, Copy)]
-struct Candidate {
-    pix: u32,
-    value: u32,
 }
 
 /// The production tracker used by the daemon.
@@ -65,6 +67,7 @@ pub struct Tracker {
     cands: Vec<Candidate>,
     peaks: Vec<(Point, u32)>,
     flat_stats: bool,
+    lazy: Lazy,
 }
 
 impl Tracker {
@@ -99,20 +102,21 @@ impl Tracker {
                 )
             }));
         }
-        let w = core.config.width();
         Self {
             offs,
             row_start,
             extent,
             shift,
-            counts: vec![0; (w << shift).max(FIXED_COUNTS)],
-            row_key: vec![0; w.max(FIXED_ROW)],
+            // The row engine's keys are allocated when it first runs (the lazy path needs none).
+            counts: Vec::new(),
+            row_key: Vec::new(),
             epoch: 0,
             pairs: Vec::new(),
             active: Vec::new(),
             cands: Vec::new(),
             peaks: Vec::new(),
             flat_stats: false,
+            lazy: Lazy::new(&core),
             core,
         }
     }
@@ -159,6 +163,11 @@ impl Tracker {
     /// Vote and flatten every row; fills the index matrix, the candidates and the stats.
     fn vote_and_flatten(&mut self, stats: &mut Option<FlatStats>) {
         let max_count = self.collect_pairs();
+        if self.counts.is_empty() {
+            let w = self.core.config.width();
+            self.counts = vec![0; (w << self.shift).max(FIXED_COUNTS)];
+            self.row_key = vec![0; w.max(FIXED_ROW)];
+        }
         let (w, h) = (
             self.core.config.width() as i32,
             self.core.config.height() as i32,
@@ -332,26 +341,6 @@ fn vote_run<C: Slots + ?Sized, R: Slots + ?Sized>(
 const FIXED_COUNTS: usize = 1 << 18;
 const FIXED_ROW: usize = 1 << 10;
 
-/// Key storage of [`vote_run`]. On a power-of-two array the index is masked instead of
-/// bounds-checked (one `and` instead of a compare and branch per access, in the hot loop);
-/// callers guarantee the index is in range, so the mask never changes it.
-trait Slots {
-    fn at(&mut self, i: usize) -> &mut u32;
-}
-
-impl Slots for [u32] {
-    fn at(&mut self, i: usize) -> &mut u32 {
-        &mut self[i]
-    }
-}
-
-impl<const N: usize> Slots for [u32; N] {
-    fn at(&mut self, i: usize) -> &mut u32 {
-        const { assert!(N.is_power_of_two()) };
-        &mut self[i & (N - 1)]
-    }
-}
-
 impl Engine for Tracker {
     forward_to_core!();
 
@@ -361,7 +350,12 @@ impl Engine for Tracker {
         }
         let expected_matches = self.core.acc.expected_matches();
         let mut stats = self.flat_stats.then(FlatStats::new);
-        self.vote_and_flatten(&mut stats);
+        self.lazy.begin(&mut self.core);
+        if stats.is_none() && self.lazy.applies(&self.core) {
+            self.lazy.candidates(&mut self.core, &mut self.cands);
+        } else {
+            self.vote_and_flatten(&mut stats);
+        }
         self.search_peaks(expected_matches);
         self.core.finish(expected_matches, stats, &self.peaks)
     }
@@ -375,5 +369,6 @@ impl Engine for Tracker {
             + (self.pairs.capacity() + self.active.capacity()) * size_of::<Pair>()
             + self.cands.capacity() * size_of::<Candidate>()
             + self.peaks.capacity() * size_of::<(Point, u32)>()
+            + self.lazy.heap_bytes()
     }
 }

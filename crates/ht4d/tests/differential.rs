@@ -155,9 +155,16 @@ fn check_invariants(res: &Results, visible: &[Point], config: &Config) {
     }
 }
 
+/// Both production paths against the reference: with flattening statistics (the full row
+/// engine) and without (the lazy path, which computes no statistics).
 fn run_both(config: &Config, steps: &[Step]) {
+    run_both_with(config, steps, true);
+    run_both_with(config, steps, false);
+}
+
+fn run_both_with(config: &Config, steps: &[Step], flat_stats: bool) {
     let mut fast = Tracker::new(config.clone());
-    fast.set_flat_stats(true);
+    fast.set_flat_stats(flat_stats);
     let mut reference = ReferenceEngine::new(config.clone());
     for (k, step) in steps.iter().enumerate() {
         match step {
@@ -169,8 +176,11 @@ fn run_both(config: &Config, steps: &[Step]) {
                 fast.insert_frame(pts).unwrap();
                 reference.insert_frame(pts).unwrap();
                 let a = fast.compute().clone();
-                let b = reference.compute();
-                assert_eq!(&a, b, "step {k}");
+                let mut b = reference.compute().clone();
+                if !flat_stats {
+                    b.diag.flat = None;
+                }
+                assert_eq!(a, b, "step {k}, flat stats {flat_stats}");
                 check_invariants(&a, pts, config);
             }
         }
@@ -269,4 +279,31 @@ fn quirk_stale_index_at_untouched_origin() {
     // A pixel never touched still reads 0.
     let b = feed(&[Point::new(600, 50)]);
     assert_eq!(b.tracks[0].index, 0);
+}
+
+#[test]
+fn more_voters_than_the_lazy_bound_takes_fall_back_to_the_row_engine_exactly() {
+    // 25 points per frame × 13 voting ages = 325 voters: more than the bound's byte
+    // counters hold, so the production engine votes row by row for these computations.
+    let params = Params {
+        image_width: 160,
+        image_height: 120,
+        ..Params::default()
+    };
+    let config = Config::new(params, vec![vec![true; 14], vec![false; 14]]).unwrap();
+    let mut rng = Rng(7);
+    let steps: Vec<Step> = (0..20)
+        .map(|k| {
+            Step::Frame(
+                (0..25)
+                    .map(|i| {
+                        let x = 20 + (i % 5) * 25 + k + rng.below(3) as i32;
+                        let y = 15 + (i / 5) * 20 + rng.below(3) as i32;
+                        Point::new(x.min(159), y.min(119))
+                    })
+                    .collect(),
+            )
+        })
+        .collect();
+    run_both(&config, &steps);
 }

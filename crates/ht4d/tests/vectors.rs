@@ -20,14 +20,18 @@ fn reference_prefix() -> usize {
         .unwrap_or(30)
 }
 
+/// The production engine on every frame: with flattening statistics (the full row engine,
+/// diagnostics compared too) and without (the lazy path the daemon runs).
 fn fast(name: &str) {
     let scene = load_scene(name);
-    let mut t = Tracker::new(scene.config.clone());
-    t.set_flat_stats(true);
-    assert_eq!(
-        replay(&mut t, &scene, usize::MAX, true),
-        scene.expected.len()
-    );
+    for flat_stats in [true, false] {
+        let mut t = Tracker::new(scene.config.clone());
+        t.set_flat_stats(flat_stats);
+        assert_eq!(
+            replay(&mut t, &scene, usize::MAX, flat_stats),
+            scene.expected.len()
+        );
+    }
 }
 
 macro_rules! scene_tests {

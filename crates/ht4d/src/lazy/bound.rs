@@ -1,0 +1,485 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Upper bounds of the flattened maximum per pixel block, cheap enough to compute for the
+//! whole image, tight enough that few blocks reach `hough_thresh`.
+//!
+//! A bound coarsens the Hough column: cell `z = P·q + p` falls into bin `(q / g, p)`, and a
+//! block's bin counts the pairs voting for any of its cells at any of the block's pixels. Each
+//! pair adds at most one to a bin, so a bin count bounds every cell count in it, and the
+//! largest bin count bounds the maxima of the block's pixels. Bins are byte counters packed
+//! four to a word. The runs of `(word offset, addend)` per (layer, point phase within a block,
+//! block row) are precomputed, so a pair adds its mask row to a block row with one add per
+//! touched word, and a SWAR test on the sums finds the blocks where a bin reaches the
+//! threshold.
+//!
+//! Two bounds run one after the other: 4×4 blocks with yaw pairs (`g = 2`) over the whole
+//! image, then 2×2 blocks with one bin per cell (`g = 1`) only inside the 4×4 blocks that
+//! reached the threshold. A 2×2 block's bins count a subset of its
+//! 4×4 parent's pairs, so the second pass misses nothing; it is the tighter bound and costs
+//! little because few parents are hot.
+
+use crate::config::Config;
+use crate::mask::Masks;
+use crate::slots::Slots;
+
+use super::probe::Voter;
+
+/// Counters of one block row in a fixed power-of-two array whenever they fit (752 px at 2×2,
+/// one bin per cell: 376 blocks × 64 words).
+const COUNTERS: usize = 1 << 15;
+
+/// One word update of a precomputed run: `counters[block_word(pair) + off] += add`.
+#[derive(Debug, Clone, Copy)]
+struct Add {
+    off: i32,
+    add: u32,
+}
+
+/// The runs of one (layer, phase): block rows `bdy0 .. bdy0 + rows` relative to the pair's
+/// block; row `k`'s adds are `adds[starts[first + k]..starts[first + k + 1]]`.
+#[derive(Debug, Clone, Copy, Default)]
+struct Phase {
+    bdy0: i32,
+    rows: i32,
+    first: u32,
+}
+
+/// The block columns `bdx0 .. bdx0 + count` of one run: column `bdx0 + j`'s adds start at
+/// `col_starts[first + j]` within the run (`j = count`: the run's end).
+#[derive(Debug, Clone, Copy, Default)]
+struct RowCols {
+    bdx0: i32,
+    count: u32,
+    first: u32,
+}
+
+/// A voter's runs while it is active: block rows `by0..=by1`.
+#[derive(Debug, Clone, Copy)]
+struct Pending {
+    by0: i32,
+    by1: i32,
+    /// Index into `starts` of block row `by0`.
+    first: u32,
+    /// Word offset of the voter's own block in the block row.
+    base: i32,
+}
+
+/// Hot blocks of one bound pass, as sorted block columns per block row (CSR).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct HotBlocks {
+    start: Vec<u32>,
+    xs: Vec<u32>,
+}
+
+impl HotBlocks {
+    fn clear(&mut self, rows: usize) {
+        self.start.clear();
+        self.start.resize(rows + 1, 0);
+        self.xs.clear();
+    }
+
+    /// The hot block columns of block row `by`, ascending.
+    pub fn row(&self, by: i32) -> &[u32] {
+        match (self.start.get(by as usize), self.start.get(by as usize + 1)) {
+            (Some(&s), Some(&e)) => &self.xs[s as usize..e as usize],
+            _ => &[],
+        }
+    }
+
+    fn heap_bytes(&self) -> usize {
+        (self.start.capacity() + self.xs.capacity()) * 4
+    }
+}
+
+/// One block bound: the precomputed runs and the counters of one block row.
+#[derive(Debug, Clone)]
+pub(crate) struct BlockBound {
+    /// log2 of the block side.
+    shift: u32,
+    /// Per layer, per phase `(y mod side) · side + (x mod side)`.
+    phases: Vec<Phase>,
+    starts: Vec<u32>,
+    /// Per entry of `starts`: where each block column's adds begin within the row.
+    cols: Vec<RowCols>,
+    col_starts: Vec<u16>,
+    adds: Vec<Add>,
+    /// log2 of the words per block (a power of two, so a word's block is a shift away).
+    word_shift: u32,
+    row: RowCounters,
+    pending: Vec<Pending>,
+    active: Vec<Pending>,
+}
+
+impl BlockBound {
+    /// The bound over blocks of `1 << shift` pixels square, with bins of `yaw_group`
+    /// neighbouring yaws (1: one bin per cell).
+    pub fn new(config: &Config, masks: &Masks, shift: u32, yaw_group: usize) -> Self {
+        let p = config.params();
+        let pitches = p.pitch_steps;
+        let bins = p.yaw_steps.div_ceil(yaw_group) * pitches;
+        let word_shift = bins.div_ceil(4).next_power_of_two().trailing_zeros();
+        let side = 1i32 << shift;
+        let mut phases = Vec::with_capacity(masks.len() << (2 * shift));
+        let mut starts = Vec::new();
+        let mut cols = Vec::new();
+        let mut col_starts = Vec::new();
+        let mut adds = Vec::new();
+        for t in 0..masks.len() {
+            let layer = masks.layer(t);
+            for ph in 0..side * side {
+                let (ax, ay) = (ph % side, ph / side);
+                // (block dy, block dx, word, byte) of every vote, merged over the block.
+                let mut words: Vec<(i32, i32, i32, u32)> = layer
+                    .iter()
+                    .map(|m| {
+                        let (z, pitches) = (usize::from(m.z), pitches);
+                        let bin = (z / pitches / yaw_group) * pitches + z % pitches;
+                        (
+                            (ay + i32::from(m.dy)) >> shift,
+                            (ax + i32::from(m.dx)) >> shift,
+                            (bin / 4) as i32,
+                            1u32 << (8 * (bin % 4)),
+                        )
+                    })
+                    .collect();
+                words.sort_unstable();
+                let (bdy0, bdy1) = match (words.first(), words.last()) {
+                    (Some(a), Some(b)) => (a.0, b.0),
+                    _ => (0, -1),
+                };
+                phases.push(Phase {
+                    bdy0,
+                    rows: bdy1 - bdy0 + 1,
+                    first: starts.len() as u32,
+                });
+                let mut i = 0;
+                for bdy in bdy0..=bdy1 {
+                    starts.push(adds.len() as u32);
+                    let row_start = adds.len();
+                    while let Some(&(row, bdx, w, _)) = words.get(i).filter(|e| e.0 == bdy) {
+                        let mut add = 0;
+                        while let Some(e) =
+                            words.get(i).filter(|e| (e.0, e.1, e.2) == (row, bdx, w))
+                        {
+                            add |= e.3;
+                            i += 1;
+                        }
+                        adds.push(Add {
+                            off: (bdx << word_shift) + w,
+                            add,
+                        });
+                    }
+                    cols.push(column_index(
+                        &adds[row_start..],
+                        word_shift,
+                        &mut col_starts,
+                    ));
+                }
+                starts.push(adds.len() as u32);
+                cols.push(RowCols::default());
+            }
+        }
+        Self {
+            shift,
+            phases,
+            starts,
+            cols,
+            col_starts,
+            adds,
+            word_shift,
+            row: RowCounters {
+                word_shift,
+                ..RowCounters::default()
+            },
+            pending: Vec::new(),
+            active: Vec::new(),
+        }
+    }
+
+    /// Find the blocks whose bound reaches `thresh` and store them in `out`. With `within`
+    /// (the hot blocks of a bound with twice this block side), only blocks inside those are
+    /// counted. `voters` must number at most 255 (byte counters); `thresh` must be in
+    /// `1..=128`.
+    pub fn hot_blocks(
+        &mut self,
+        voters: &[Voter],
+        (w, h): (usize, usize),
+        thresh: u32,
+        within: Option<&HotBlocks>,
+        out: &mut HotBlocks,
+    ) {
+        debug_assert!(voters.len() <= 255 && (1..=128).contains(&thresh));
+        let side = 1usize << self.shift;
+        let blocks_x = w.div_ceil(side);
+        let blocks_y = h.div_ceil(side);
+        let words = blocks_x << self.word_shift;
+        let counters = &mut self.row;
+        if counters.counters.len() < words {
+            // A power of two up to COUNTERS, so the hot loop can mask instead of bounds-check.
+            counters
+                .counters
+                .resize(if words <= COUNTERS { COUNTERS } else { words }, 0);
+            counters.hot.resize(blocks_x, false);
+        }
+        out.clear(blocks_y);
+        // A word has a byte ≥ thresh iff ((c & 0x7f7f7f7f) + hit_k) | c has a top bit set: bytes
+        // ≥ 128 by their own top bit, the others by the carry of adding 128 − thresh.
+        let hit_k = (128 - thresh) * 0x0101_0101;
+        self.collect(voters);
+        self.active.clear();
+        let mut next = 0;
+        let lim = (blocks_x as i32) << self.word_shift;
+        for by in 0..blocks_y as i32 {
+            while let Some(&p) = self.pending.get(next).filter(|p| p.by0 <= by) {
+                self.active.push(p);
+                next += 1;
+            }
+            self.active.retain(|p| p.by1 >= by);
+            // The parent block row's hot columns, as ranges of this pass's words.
+            let parents = within.map(|hb| hb.row(by >> 1));
+            if self.active.is_empty() || parents.is_some_and(<[u32]>::is_empty) {
+                out.start[by as usize + 1] = out.xs.len() as u32;
+                continue;
+            }
+            let (mut lo, mut hi) = (i32::MAX, i32::MIN);
+            for k in 0..self.active.len() {
+                let p = self.active[k];
+                let row = (p.first + (by - p.by0) as u32) as usize;
+                let run = &self.adds[self.starts[row] as usize..self.starts[row + 1] as usize];
+                let (Some(a), Some(b)) = (run.first(), run.last()) else {
+                    continue;
+                };
+                let (from, to) = (p.base + a.off, p.base + b.off);
+                match parents {
+                    None => {
+                        let (from, to) = (from.max(0), to.min(lim - 1));
+                        if from > to {
+                            continue;
+                        }
+                        lo = lo.min(from);
+                        hi = hi.max(to);
+                        self.row.add_words(run, p.base, from, to, hit_k);
+                    }
+                    Some(parent_cols) => {
+                        // Parent column c covers this pass's blocks 2c and 2c + 1, i.e. the
+                        // run's columns 2c − own .. 2c + 2 − own.
+                        let parent_words = 2 << self.word_shift;
+                        let (Some(&c0), Some(&c1)) = (parent_cols.first(), parent_cols.last())
+                        else {
+                            continue;
+                        };
+                        if to < c0 as i32 * parent_words || from >= (c1 as i32 + 1) * parent_words {
+                            continue;
+                        }
+                        let rc = self.cols[row];
+                        let own = p.base >> self.word_shift;
+                        // Adjacent hot columns make one slice of the run.
+                        let mut k = 0;
+                        while k < parent_cols.len() {
+                            let c = parent_cols[k] as i32;
+                            let mut c_end = c + 1;
+                            k += 1;
+                            while parent_cols.get(k) == Some(&(c_end as u32)) {
+                                c_end += 1;
+                                k += 1;
+                            }
+                            let j0 = (2 * c - own - rc.bdx0).clamp(0, rc.count as i32);
+                            let j1 = (2 * c_end - own - rc.bdx0).clamp(0, rc.count as i32);
+                            if j0 == j1 {
+                                continue;
+                            }
+                            let at = |j: i32| {
+                                usize::from(self.col_starts[rc.first as usize + j as usize])
+                            };
+                            let sub = &run[at(j0)..at(j1)];
+                            if c_end * parent_words <= lim {
+                                self.row.add_slice(sub, p.base, hit_k);
+                            } else if let Some(e) = sub.last() {
+                                // The image's last, partial parent column.
+                                let (f, t) = (p.base + sub[0].off, (p.base + e.off).min(lim - 1));
+                                self.row.add_words(sub, p.base, f, t, hit_k);
+                            }
+                        }
+                    }
+                }
+            }
+            match parents {
+                None if lo <= hi => self.row.counters[lo as usize..=hi as usize].fill(0),
+                None => {}
+                Some(cols) => {
+                    let parent_words = 2usize << self.word_shift;
+                    for &c in cols {
+                        let start = c as usize * parent_words;
+                        let end = (start + parent_words).min(lim as usize);
+                        self.row.counters[start..end].fill(0);
+                    }
+                }
+            }
+            let row = &mut self.row;
+            for &b in &row.hot_list {
+                row.hot[b as usize] = false;
+            }
+            row.hot_list.sort_unstable();
+            out.xs.extend_from_slice(&row.hot_list);
+            out.start[by as usize + 1] = out.xs.len() as u32;
+            row.hot_list.clear();
+        }
+    }
+
+    /// Each voter's block rows, in order of the first.
+    fn collect(&mut self, voters: &[Voter]) {
+        let side = 1 << self.shift;
+        self.pending.clear();
+        for v in voters {
+            let phase = ((v.y & (side - 1)) << self.shift) + (v.x & (side - 1));
+            let ph = self.phases[((v.t as usize) << (2 * self.shift)) + phase as usize];
+            if ph.rows > 0 {
+                let by0 = (v.y >> self.shift) + ph.bdy0;
+                self.pending.push(Pending {
+                    by0,
+                    by1: by0 + ph.rows - 1,
+                    first: ph.first,
+                    base: (v.x >> self.shift) << self.word_shift,
+                });
+            }
+        }
+        self.pending.sort_unstable_by_key(|p| p.by0);
+    }
+
+    pub fn heap_bytes(&self) -> usize {
+        self.phases.capacity() * size_of::<Phase>()
+            + self.starts.capacity() * 4
+            + self.cols.capacity() * size_of::<RowCols>()
+            + self.col_starts.capacity() * 2
+            + self.adds.capacity() * size_of::<Add>()
+            + self.row.heap_bytes()
+            + (self.pending.capacity() + self.active.capacity()) * size_of::<Pending>()
+    }
+}
+
+/// The counters of the block row being processed and its hot blocks.
+#[derive(Debug, Clone, Default)]
+struct RowCounters {
+    word_shift: u32,
+    counters: Vec<u32>,
+    hot: Vec<bool>,
+    hot_list: Vec<u32>,
+}
+
+impl RowCounters {
+    /// Add the words `from..=to` (absolute word indices) of `run` placed at `base`, and record
+    /// the blocks where a bin reaches the threshold.
+    fn add_words(&mut self, run: &[Add], base: i32, from: i32, to: i32, hit_k: u32) {
+        let (l, r) = if base + run[0].off == from && base + run[run.len() - 1].off == to {
+            (0, run.len())
+        } else {
+            (
+                run.partition_point(|e| base + e.off < from),
+                run.partition_point(|e| base + e.off <= to),
+            )
+        };
+        self.add_slice(&run[l..r], base, hit_k);
+    }
+
+    /// Add every word of `run` placed at `base` (all within the block row), and record the
+    /// blocks where a bin reaches the threshold.
+    fn add_slice(&mut self, run: &[Add], base: i32, hit_k: u32) {
+        let hit = match <&mut [u32; COUNTERS]>::try_from(&mut self.counters[..]) {
+            Ok(fixed) => add_run(run, base, hit_k, fixed),
+            Err(_) => add_run(run, base, hit_k, &mut self.counters[..]),
+        };
+        if !hit {
+            return;
+        }
+        // Rare: find the words of this run that reach the threshold. A hot block's counters
+        // are no longer needed: zeroing them keeps later runs through it off this path.
+        for e in run {
+            let i = (base + e.off) as usize;
+            let c = self.counters[i];
+            if (((c & 0x7f7f_7f7f) + hit_k) | c) & 0x8080_8080 != 0 {
+                let blk = i >> self.word_shift;
+                if !self.hot[blk] {
+                    self.hot[blk] = true;
+                    self.hot_list.push(blk as u32);
+                }
+                let first = blk << self.word_shift;
+                self.counters[first..first + (1 << self.word_shift)].fill(0);
+            }
+        }
+    }
+
+    fn heap_bytes(&self) -> usize {
+        self.counters.capacity() * 4 + self.hot.capacity() + self.hot_list.capacity() * 4
+    }
+}
+
+/// The column index of one run (adds sorted by offset), appended to `col_starts`.
+fn column_index(run: &[Add], word_shift: u32, col_starts: &mut Vec<u16>) -> RowCols {
+    let (Some(a), Some(b)) = (run.first(), run.last()) else {
+        return RowCols::default();
+    };
+    let (bdx0, bdx1) = (a.off >> word_shift, b.off >> word_shift);
+    let first = col_starts.len() as u32;
+    for bdx in bdx0..=bdx1 + 1 {
+        let k = run.partition_point(|e| e.off >> word_shift < bdx);
+        col_starts.push(u16::try_from(k).expect("a mask row has fewer than 65536 adds"));
+    }
+    RowCols {
+        bdx0,
+        count: (bdx1 - bdx0 + 1) as u32,
+        first,
+    }
+}
+
+/// Add one pair's run to the block row's counters; returns whether a bin of a word it added
+/// to has reached the threshold (`hit_k` as in [`BlockBound::hot_blocks`]). Kept out of line so
+/// the loop gets the registers to itself: one SWAR test per run, not per word.
+#[inline(never)]
+fn add_run<C: Slots + ?Sized>(run: &[Add], base: i32, hit_k: u32, counters: &mut C) -> bool {
+    let mut any = 0;
+    for e in run {
+        let slot = counters.at((base + e.off) as usize);
+        let c = slot.wrapping_add(e.add);
+        *slot = c;
+        any |= ((c & 0x7f7f_7f7f) + hit_k) | c;
+    }
+    any & 0x8080_8080 != 0
+}
+
+/// Both passes: 4×4 blocks, then 2×2 blocks inside the hot 4×4 ones.
+#[derive(Debug, Clone)]
+pub(crate) struct TwoPass {
+    coarse: BlockBound,
+    fine: BlockBound,
+    coarse_hot: HotBlocks,
+    /// The hot 2×2 blocks of the last [`TwoPass::run`].
+    pub hot: HotBlocks,
+}
+
+/// Side of the fine pass's blocks in pixels.
+pub(crate) const FINE_SIDE: i32 = 2;
+
+impl TwoPass {
+    pub fn new(config: &Config, masks: &Masks) -> Self {
+        Self {
+            coarse: BlockBound::new(config, masks, 2, 2),
+            fine: BlockBound::new(config, masks, 1, 1),
+            coarse_hot: HotBlocks::default(),
+            hot: HotBlocks::default(),
+        }
+    }
+
+    /// Compute the hot 2×2 blocks into [`TwoPass::hot`].
+    pub fn run(&mut self, voters: &[Voter], size: (usize, usize), thresh: u32) {
+        self.coarse
+            .hot_blocks(voters, size, thresh, None, &mut self.coarse_hot);
+        self.fine
+            .hot_blocks(voters, size, thresh, Some(&self.coarse_hot), &mut self.hot);
+    }
+
+    pub fn heap_bytes(&self) -> usize {
+        self.coarse.heap_bytes()
+            + self.fine.heap_bytes()
+            + self.coarse_hot.heap_bytes()
+            + self.hot.heap_bytes()
+    }
+}

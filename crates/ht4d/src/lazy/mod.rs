@@ -1,0 +1,300 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! The lazy evaluation of one result computation: exact flattened values only where the
+//! results can depend on them.
+//!
+//! After flattening, the reference reads its per-pixel matrices in three places only:
+//! - the maxima of the peak search (§8), where only pixels reaching `hough_thresh` can matter;
+//! - the cell index at each origin (§9): the newest frame's points and the peaks;
+//! - implicitly, the index it leaves behind for later computations (stale reads, §2).
+//!
+//! So this module computes exact values (with [`probe::Probe`]) only at:
+//! - the pixels of the 2×2 blocks whose upper bound ([`bound::TwoPass`]) reaches
+//!   `hough_thresh` — the peak candidates;
+//! - the newest frame's points;
+//! - the pixels that were touched by the previous computation but are not touched now
+//!   ("leavers", found by comparing two touched-pixel bitmaps): their index is frozen from now
+//!   on until they are touched again, so it is fixed here with the previous computation's
+//!   voters. Pixels touched now get their index when it is read, so the stored index is the
+//!   reference's at every pixel that is not touched.
+
+mod bound;
+mod cells;
+mod probe;
+mod touched;
+
+use crate::engine::Core;
+use crate::Point;
+
+use bound::{TwoPass, FINE_SIDE};
+use cells::CellTable;
+use probe::{Probe, Voter};
+use touched::{Bitmap, Support};
+
+/// Most voters the block bound's byte counters can take.
+const MAX_VOTERS: usize = 255;
+
+/// A pixel whose exact flattened maximum reaches `hough_thresh`, in raster order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Candidate {
+    pub pix: u32,
+    pub value: u32,
+}
+
+/// State of the lazy path; `prev` is the last computation that voted.
+#[derive(Debug, Clone)]
+pub(crate) struct Lazy {
+    cells: CellTable,
+    support: Support,
+    bound: TwoPass,
+    voters: Vec<Voter>,
+    touched: Bitmap,
+    prev_touched: Bitmap,
+    probe: Probe,
+    prev_probe: Probe,
+}
+
+impl Lazy {
+    pub fn new(core: &Core) -> Self {
+        Self {
+            cells: CellTable::new(&core.masks),
+            support: Support::new(&core.masks, core.tables.center, core.tables.mask_width),
+            bound: TwoPass::new(&core.config, &core.masks),
+            voters: Vec::new(),
+            touched: Bitmap::default(),
+            prev_touched: Bitmap::default(),
+            probe: Probe::default(),
+            prev_probe: Probe::default(),
+        }
+    }
+
+    /// Start a computation: collect this computation's voters and touched pixels, then freeze
+    /// the index of the pixels the previous computation touched and this one does not.
+    /// Every engine path calls this before it writes the index.
+    pub fn begin(&mut self, core: &mut Core) {
+        std::mem::swap(&mut self.touched, &mut self.prev_touched);
+        std::mem::swap(&mut self.probe, &mut self.prev_probe);
+        self.voters.clear();
+        for (t, frame) in core.acc.frames().enumerate() {
+            if self.cells.extent(t).is_some() {
+                self.voters.extend(frame.iter().map(|p| Voter {
+                    x: p.x,
+                    y: p.y,
+                    t: t as u32,
+                }));
+            }
+        }
+        let (w, h) = (core.config.width(), core.config.height());
+        self.touched.fill(&self.voters, &self.support, w, h);
+        self.probe.build(&self.voters, &self.cells, w, h);
+        let (prev_probe, cells, index) = (&mut self.prev_probe, &self.cells, &mut core.index);
+        self.prev_touched.for_each_not_in(&self.touched, |x, y| {
+            if let Some((_, z)) = prev_probe.eval(cells, x, y) {
+                index[y as usize * w + x as usize] = z;
+            }
+        });
+    }
+
+    /// Whether [`Lazy::candidates`] can run for this computation (otherwise the caller uses
+    /// the full row engine): the byte counters hold at most 255 voters, and the SWAR test
+    /// needs `hough_thresh ≤ 128`.
+    pub fn applies(&self, core: &Core) -> bool {
+        self.voters.len() <= MAX_VOTERS && (1..=128).contains(&core.config.hough_thresh())
+    }
+
+    /// The peak candidates in raster order, and the index at the newest frame's points.
+    pub fn candidates(&mut self, core: &mut Core, cands: &mut Vec<Candidate>) {
+        let (w, h) = (core.config.width(), core.config.height());
+        let thresh = core.config.hough_thresh();
+        cands.clear();
+        self.bound.run(&self.voters, (w, h), thresh);
+        let rows = h.div_ceil(FINE_SIDE as usize) as i32;
+        for by in 0..rows {
+            let blocks = self.bound.hot.row(by);
+            if blocks.is_empty() {
+                continue;
+            }
+            for dy in 0..FINE_SIDE {
+                for &bx in blocks {
+                    for dx in 0..FINE_SIDE {
+                        let (x, y) = (bx as i32 * FINE_SIDE + dx, by * FINE_SIDE + dy);
+                        if x as usize >= w || y as usize >= h {
+                            continue;
+                        }
+                        let Some((value, z)) = self.probe.eval(&self.cells, x, y) else {
+                            continue;
+                        };
+                        let pix = y as usize * w + x as usize;
+                        core.index[pix] = z;
+                        if value >= thresh {
+                            cands.push(Candidate {
+                                pix: pix as u32,
+                                value,
+                            });
+                        }
+                    }
+                }
+            }
+        }
+        for &Point { x, y } in core.acc.frame(0) {
+            if let Some((_, z)) = self.probe.eval(&self.cells, x, y) {
+                core.index[y as usize * w + x as usize] = z;
+            }
+        }
+    }
+
+    pub fn heap_bytes(&self) -> usize {
+        self.cells.heap_bytes()
+            + self.support.heap_bytes()
+            + self.bound.heap_bytes()
+            + self.voters.capacity() * size_of::<Voter>()
+            + self.touched.heap_bytes()
+            + self.prev_touched.heap_bytes()
+            + self.probe.heap_bytes()
+            + self.prev_probe.heap_bytes()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! Each part against a brute-force transcription of §5–§6 on the same voters: every vote
+    //! of every voter counted into a dense per-pixel, per-cell table.
+    use super::*;
+    use crate::config::{Config, Params};
+    use crate::engine::Core;
+
+    /// Dense counts `[pixel][z]` of `voters`, clipped to the image.
+    fn dense(core: &Core, voters: &[Voter]) -> Vec<[u32; 256]> {
+        let (w, h) = (core.config.width() as i32, core.config.height() as i32);
+        let mut counts = vec![[0u32; 256]; (w * h) as usize];
+        for v in voters {
+            for m in core.masks.layer(v.t as usize) {
+                let (x, y) = (v.x + i32::from(m.dx), v.y + i32::from(m.dy));
+                if x >= 0 && y >= 0 && x < w && y < h {
+                    counts[(y * w + x) as usize][usize::from(m.z)] += 1;
+                }
+            }
+        }
+        counts
+    }
+
+    /// The reference's flattening of one pixel: (max, first z reaching it), `None` untouched.
+    fn flatten(cells: &[u32; 256]) -> Option<(u32, u8)> {
+        let (mut best, mut z) = (0, 0);
+        for (k, &c) in cells.iter().enumerate() {
+            if c > best {
+                (best, z) = (c, k as u8);
+            }
+        }
+        (best > 0).then_some((best, z))
+    }
+
+    /// Deterministic pseudo-random voters: clusters (so counts reach the threshold), strays
+    /// and points on the image border.
+    fn voters(core: &Core, seed: u64, n: usize) -> Vec<Voter> {
+        let mut s = seed;
+        let mut next = move |m: u64| {
+            s = s
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            ((s >> 33) % m) as i32
+        };
+        let (w, h) = (core.config.width() as u64, core.config.height() as u64);
+        let ages = core.masks.len() as u64;
+        let (cx, cy) = (next(w), next(h));
+        (0..n)
+            .map(|k| {
+                let t = 1 + next(ages - 1) as u32;
+                let (x, y) = match k % 4 {
+                    0 | 1 => (
+                        (cx + next(9) - 4).clamp(0, w as i32 - 1),
+                        (cy + next(9) - 4).clamp(0, h as i32 - 1),
+                    ),
+                    2 => (next(w), next(h)),
+                    _ => (if next(2) == 0 { 0 } else { w as i32 - 1 }, next(h)),
+                };
+                Voter { x, y, t }
+            })
+            .collect()
+    }
+
+    fn core(width: u32, height: u32, m: usize) -> Core {
+        let params = Params {
+            accumulator_length: m,
+            image_width: width,
+            image_height: height,
+            ..Params::default()
+        };
+        Core::new(Config::new(params, vec![vec![true; m]]).unwrap())
+    }
+
+    #[test]
+    fn probe_bitmap_and_bounds_agree_with_brute_force() {
+        // FPGA masks on a small, odd-sized image (partial blocks, bins and words).
+        let core = core(101, 77, 14);
+        let lazy = Lazy::new(&core);
+        let (w, h) = (core.config.width(), core.config.height());
+        let thresh = core.config.hough_thresh();
+        let mut probe = Probe::default();
+        let (mut bitmap, mut bound) = (Bitmap::default(), TwoPass::new(&core.config, &core.masks));
+        let mut reached = 0;
+        for seed in 0..12 {
+            let vs = voters(&core, seed, 40 + seed as usize * 15);
+            let counts = dense(&core, &vs);
+            probe.build(&vs, &lazy.cells, w, h);
+            bitmap.fill(&vs, &lazy.support, w, h);
+            bound.run(&vs, (w, h), thresh);
+            let mut touched = Vec::new();
+            bitmap.for_each_not_in(&Bitmap::default(), |x, y| touched.push((x, y)));
+            let mut expect_touched = Vec::new();
+            for y in 0..h as i32 {
+                for x in 0..w as i32 {
+                    let exact = flatten(&counts[y as usize * w + x as usize]);
+                    assert_eq!(
+                        probe.eval(&lazy.cells, x, y),
+                        exact,
+                        "seed {seed} ({x}, {y})"
+                    );
+                    if exact.is_some() {
+                        expect_touched.push((x, y));
+                    }
+                    if exact.is_some_and(|(v, _)| v >= thresh) {
+                        reached += 1;
+                        let hot = bound.hot.row(y / FINE_SIDE);
+                        assert!(
+                            hot.contains(&((x / FINE_SIDE) as u32)),
+                            "seed {seed}: ({x}, {y}) reaches {thresh} outside the hot blocks"
+                        );
+                    }
+                }
+            }
+            assert_eq!(touched, expect_touched, "seed {seed}: touched pixels");
+        }
+        assert!(
+            reached > 50,
+            "the scenes must reach the threshold often ({reached})"
+        );
+    }
+
+    #[test]
+    fn leavers_are_the_pixels_touched_before_and_not_now() {
+        let core = core(90, 60, 14);
+        let lazy = Lazy::new(&core);
+        let (w, h) = (core.config.width(), core.config.height());
+        let (a, b) = (voters(&core, 1, 30), voters(&core, 2, 30));
+        let (mut before, mut now) = (Bitmap::default(), Bitmap::default());
+        before.fill(&a, &lazy.support, w, h);
+        now.fill(&b, &lazy.support, w, h);
+        let (ca, cb) = (dense(&core, &a), dense(&core, &b));
+        let mut leavers = Vec::new();
+        before.for_each_not_in(&now, |x, y| leavers.push((x, y)));
+        let expect: Vec<_> = (0..h as i32)
+            .flat_map(|y| (0..w as i32).map(move |x| (x, y)))
+            .filter(|&(x, y)| {
+                let k = y as usize * w + x as usize;
+                flatten(&ca[k]).is_some() && flatten(&cb[k]).is_none()
+            })
+            .collect();
+        assert!(!expect.is_empty());
+        assert_eq!(leavers, expect);
+    }
+}

@@ -1,0 +1,258 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! The set of touched pixels (those receiving at least one vote) as a bitmap, built from each
+//! mask row's runs of voting columns.
+
+use super::probe::Voter;
+use crate::mask::Masks;
+
+/// Per layer and mask row, the column runs `[dx0, dx1]` that hold at least one vote.
+#[derive(Debug, Clone)]
+pub(crate) struct Support {
+    center: i32,
+    rows: usize,
+    /// Per layer: the rows `dy0..=dy1` that hold votes (an empty range for an empty layer).
+    dy_range: Vec<(i32, i32)>,
+    /// Per layer: every row in `dy_range` is a single run (the masks are discs), so the rows'
+    /// runs are consecutive in `runs`.
+    single: Vec<bool>,
+    /// CSR over (layer, row `dy + center`): runs `runs[start[k]..start[k + 1]]`.
+    start: Vec<u32>,
+    runs: Vec<(i16, i16)>,
+    /// Per layer: the columns `dx0..=dx1` that hold votes.
+    dx_range: Vec<(i32, i32)>,
+    /// Per (layer, x mod 32, row of `dy_range`): the row's pixels as whole words, for a point
+    /// at x = 32·q + phase: words `q + first ..` of the image row get `masks[at .. at + n]`.
+    words: Vec<RowWords>,
+    /// Per layer: index into `words` of phase 0, row `dy0`.
+    words_at: Vec<usize>,
+    masks: Vec<u32>,
+}
+
+/// One mask row's pixels for one x phase, as OR masks of consecutive words.
+#[derive(Debug, Clone, Copy)]
+struct RowWords {
+    first: i32,
+    n: u32,
+    at: u32,
+}
+
+impl Support {
+    pub fn new(masks: &Masks, center: usize, mask_width: usize) -> Self {
+        let c = center as i32;
+        let mut start = Vec::with_capacity(masks.len() * mask_width + 1);
+        let mut runs = Vec::new();
+        let mut dy_range = Vec::with_capacity(masks.len());
+        for t in 0..masks.len() {
+            let layer = masks.layer(t);
+            dy_range.push(match (layer.first(), layer.last()) {
+                (Some(a), Some(b)) => (a.dy.into(), b.dy.into()),
+                _ => (1, 0),
+            });
+            let mut e = layer.iter().peekable();
+            for dy in -c..=c {
+                start.push(runs.len() as u32);
+                let mut open: Option<(i16, i16)> = None;
+                while let Some(m) = e.next_if(|m| i32::from(m.dy) == dy) {
+                    open = match open {
+                        Some((a, b)) if m.dx <= b + 1 => Some((a, b.max(m.dx))),
+                        Some(run) => {
+                            runs.push(run);
+                            Some((m.dx, m.dx))
+                        }
+                        None => Some((m.dx, m.dx)),
+                    };
+                }
+                runs.extend(open);
+            }
+        }
+        start.push(runs.len() as u32);
+        let single = (0..masks.len())
+            .map(|t| {
+                let (dy0, dy1) = dy_range[t];
+                (dy0..=dy1).all(|dy| {
+                    let k = t * mask_width + (dy + c) as usize;
+                    start[k + 1] - start[k] == 1
+                })
+            })
+            .collect();
+        let dx_range: Vec<(i32, i32)> = (0..masks.len())
+            .map(|t| {
+                let dxs = masks.layer(t).iter().map(|m| i32::from(m.dx));
+                (dxs.clone().min().unwrap_or(1), dxs.max().unwrap_or(0))
+            })
+            .collect();
+        let (mut words, mut words_at, mut word_masks) = (Vec::new(), Vec::new(), Vec::new());
+        for (t, &(dy0, dy1)) in dy_range.iter().enumerate() {
+            words_at.push(words.len());
+            for phase in 0..32 {
+                for dy in dy0..=dy1 {
+                    let k = t * mask_width + (dy + c) as usize;
+                    let row_runs = &runs[start[k] as usize..start[k + 1] as usize];
+                    let (Some(a), Some(b)) = (row_runs.first(), row_runs.last()) else {
+                        words.push(RowWords {
+                            first: 0,
+                            n: 0,
+                            at: 0,
+                        });
+                        continue;
+                    };
+                    let first = (phase + i32::from(a.0)).div_euclid(32);
+                    let last = (phase + i32::from(b.1)).div_euclid(32);
+                    let at = word_masks.len();
+                    word_masks.resize(at + (last - first + 1) as usize, 0u32);
+                    for &(x0, x1) in row_runs {
+                        for x in phase + i32::from(x0)..=phase + i32::from(x1) {
+                            word_masks[at + (x.div_euclid(32) - first) as usize] |=
+                                1 << x.rem_euclid(32);
+                        }
+                    }
+                    words.push(RowWords {
+                        first,
+                        n: (last - first + 1) as u32,
+                        at: at as u32,
+                    });
+                }
+            }
+        }
+        Self {
+            center: c,
+            rows: mask_width,
+            dy_range,
+            dx_range,
+            words,
+            words_at,
+            masks: word_masks,
+            single,
+            start,
+            runs,
+        }
+    }
+
+    pub fn heap_bytes(&self) -> usize {
+        self.start.capacity() * 4
+            + self.runs.capacity() * 4
+            + self.dy_range.capacity() * 8
+            + self.single.capacity()
+            + self.dx_range.capacity() * 8
+            + self.words.capacity() * size_of::<RowWords>()
+            + self.words_at.capacity() * size_of::<usize>()
+            + self.masks.capacity() * 4
+    }
+}
+
+/// A `w`×`h` bitmap, one bit per pixel, rows padded to whole words.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Bitmap {
+    words_per_row: usize,
+    bits: Vec<u32>,
+}
+
+impl Bitmap {
+    /// Mark every pixel that a vote of `voters` lands on (the previous contents are cleared).
+    pub fn fill(&mut self, voters: &[Voter], support: &Support, w: usize, h: usize) {
+        self.words_per_row = w.div_ceil(32);
+        self.bits.clear();
+        self.bits.resize(self.words_per_row * h, 0);
+        let (wi, hi) = (w as i32, h as i32);
+        for v in voters {
+            let t = v.t as usize;
+            let (dy0, dy1) = support.dy_range[t];
+            let (y0, y1) = ((v.y + dy0).max(0), (v.y + dy1).min(hi - 1));
+            if y0 > y1 {
+                continue;
+            }
+            let mut row = y0 as usize * self.words_per_row;
+            let (dx0, dx1) = support.dx_range[t];
+            if v.x + dx0 >= 0 && v.x + dx1 < wi {
+                // Inside the image: OR precomputed words.
+                let q = (v.x >> 5) as usize;
+                let rows_t = (dy1 - dy0 + 1) as usize;
+                let first =
+                    support.words_at[t] + (v.x & 31) as usize * rows_t + (y0 - v.y - dy0) as usize;
+                for rw in &support.words[first..first + (y1 - y0) as usize + 1] {
+                    let dst = (row + q).wrapping_add_signed(rw.first as isize);
+                    let src = &support.masks[rw.at as usize..(rw.at + rw.n) as usize];
+                    for (d, &m) in self.bits[dst..dst + src.len()].iter_mut().zip(src) {
+                        *d |= m;
+                    }
+                    row += self.words_per_row;
+                }
+                continue;
+            }
+            // CSR index of the mask row of image row y0.
+            let k0 = t * support.rows + (y0 - v.y + support.center) as usize;
+            let mut put = |a: i16, b: i16, row: usize| {
+                let (x0, x1) = (
+                    (v.x + i32::from(a)).max(0),
+                    (v.x + i32::from(b)).min(wi - 1),
+                );
+                if x0 <= x1 {
+                    set_run(&mut self.bits, row, x0 as usize, x1 as usize);
+                }
+            };
+            if support.single[t] {
+                let s = support.start[k0] as usize;
+                for &(a, b) in &support.runs[s..s + (y1 - y0) as usize + 1] {
+                    put(a, b, row);
+                    row += self.words_per_row;
+                }
+            } else {
+                for k in k0..=k0 + (y1 - y0) as usize {
+                    let (s, e) = (support.start[k] as usize, support.start[k + 1] as usize);
+                    for &(a, b) in &support.runs[s..e] {
+                        put(a, b, row);
+                    }
+                    row += self.words_per_row;
+                }
+            }
+        }
+    }
+
+    /// Call `f(x, y)` for every pixel set in `self` but not in `other` (same size), in raster
+    /// order.
+    pub fn for_each_not_in(&self, other: &Bitmap, mut f: impl FnMut(i32, i32)) {
+        if self.words_per_row == 0 {
+            return;
+        }
+        let rows = self.bits.chunks_exact(self.words_per_row);
+        // A never-filled `other` is empty.
+        let other_rows = other
+            .bits
+            .chunks_exact(self.words_per_row)
+            .map(Some)
+            .chain(std::iter::repeat(None));
+        for (y, (row, other_row)) in rows.zip(other_rows).enumerate() {
+            for (k, &a) in row.iter().enumerate() {
+                let b = other_row.map_or(0, |o| o[k]);
+                let mut left = a & !b;
+                while left != 0 {
+                    f((k * 32 + left.trailing_zeros() as usize) as i32, y as i32);
+                    left &= left - 1;
+                }
+            }
+        }
+    }
+
+    pub fn heap_bytes(&self) -> usize {
+        self.bits.capacity() * 4
+    }
+}
+
+/// Set bits `x0..=x1` of the row starting at word `row`.
+fn set_run(bits: &mut [u32], row: usize, x0: usize, x1: usize) {
+    let (w0, w1) = (row + x0 / 32, row + x1 / 32);
+    let head = u32::MAX << (x0 % 32);
+    let tail = u32::MAX >> (31 - x1 % 32);
+    if w0 == w1 {
+        bits[w0] |= head & tail;
+        return;
+    }
+    bits[w0] |= head;
+    // At most a few words: an opaque fill value keeps LLVM from calling memset for them
+    // (the call costs more than the stores).
+    let ones = std::hint::black_box(u32::MAX);
+    for word in &mut bits[w0 + 1..w1] {
+        *word = ones;
+    }
+    bits[w1] |= tail;
+}
