@@ -11,11 +11,12 @@
 //! touched word, and a SWAR test on the sums finds the blocks where a bin reaches the
 //! threshold.
 //!
-//! Two bounds run one after the other: 4×4 blocks with yaw pairs (`g = 2`) over the whole
-//! image, then 2×2 blocks with one bin per cell (`g = 1`) only inside the 4×4 blocks that
-//! reached the threshold. A 2×2 block's bins count a subset of its
-//! 4×4 parent's pairs, so the second pass misses nothing; it is the tighter bound and costs
-//! little because few parents are hot.
+//! Two bounds run one after the other: 4×4 blocks over the whole image, then 2×2 blocks only
+//! inside the 4×4 blocks that reached the threshold, both with one bin per cell (`g = 1`). A
+//! 2×2 block's bins count a subset of its 4×4 parent's pairs, so the second pass misses
+//! nothing; it is the tighter bound and costs little because few parents are hot. (Measured
+//! on s06: yaw pairs, `g = 2`, in the first pass cost 0.2 M instructions less at the median and
+//! 0.1 M more at the 99th percentile; 8×8 first-pass blocks cost 1.2 M more.)
 
 use crate::config::Config;
 use crate::mask::Masks;
@@ -66,6 +67,8 @@ struct Pending {
 /// Hot blocks of one bound pass, as sorted block columns per block row (CSR).
 #[derive(Debug, Clone, Default)]
 pub(crate) struct HotBlocks {
+    /// log2 of (these blocks' side / the side of the pass they restrict).
+    ratio: u32,
     start: Vec<u32>,
     xs: Vec<u32>,
 }
@@ -233,16 +236,22 @@ impl BlockBound {
                 self.active.push(p);
                 next += 1;
             }
-            self.active.retain(|p| p.by1 >= by);
             // The parent block row's hot columns, as ranges of this pass's words.
-            let parents = within.map(|hb| hb.row(by >> 1));
+            let parents = within.map(|hb| hb.row(by >> hb.ratio));
             if self.active.is_empty() || parents.is_some_and(<[u32]>::is_empty) {
                 out.start[by as usize + 1] = out.xs.len() as u32;
                 continue;
             }
             let (mut lo, mut hi) = (i32::MAX, i32::MIN);
-            for k in 0..self.active.len() {
-                let p = self.active[k];
+            // Expired runs leave here, not in a pass of their own (the order of the active
+            // runs does not change any count).
+            let mut k = 0;
+            while let Some(&p) = self.active.get(k) {
+                if p.by1 < by {
+                    self.active.swap_remove(k);
+                    continue;
+                }
+                k += 1;
                 let row = (p.first + (by - p.by0) as u32) as usize;
                 let run = &self.adds[self.starts[row] as usize..self.starts[row + 1] as usize];
                 let (Some(a), Some(b)) = (run.first(), run.last()) else {
@@ -260,9 +269,10 @@ impl BlockBound {
                         self.row.add_words(run, p.base, from, to, hit_k);
                     }
                     Some(parent_cols) => {
-                        // Parent column c covers this pass's blocks 2c and 2c + 1, i.e. the
-                        // run's columns 2c − own .. 2c + 2 − own.
-                        let parent_words = 2 << self.word_shift;
+                        // Parent column c covers this pass's blocks c << ratio up to
+                        // (c + 1) << ratio, i.e. the run's columns from (c << ratio) − own.
+                        let ratio = within.map_or(1, |hb| hb.ratio);
+                        let parent_words = 1 << (self.word_shift + ratio);
                         let (Some(&c0), Some(&c1)) = (parent_cols.first(), parent_cols.last())
                         else {
                             continue;
@@ -273,17 +283,17 @@ impl BlockBound {
                         let rc = self.cols[row];
                         let own = p.base >> self.word_shift;
                         // Adjacent hot columns make one slice of the run.
-                        let mut k = 0;
-                        while k < parent_cols.len() {
-                            let c = parent_cols[k] as i32;
+                        let mut i = 0;
+                        while i < parent_cols.len() {
+                            let c = parent_cols[i] as i32;
                             let mut c_end = c + 1;
-                            k += 1;
-                            while parent_cols.get(k) == Some(&(c_end as u32)) {
+                            i += 1;
+                            while parent_cols.get(i) == Some(&(c_end as u32)) {
                                 c_end += 1;
-                                k += 1;
+                                i += 1;
                             }
-                            let j0 = (2 * c - own - rc.bdx0).clamp(0, rc.count as i32);
-                            let j1 = (2 * c_end - own - rc.bdx0).clamp(0, rc.count as i32);
+                            let j0 = ((c << ratio) - own - rc.bdx0).clamp(0, rc.count as i32);
+                            let j1 = ((c_end << ratio) - own - rc.bdx0).clamp(0, rc.count as i32);
                             if j0 == j1 {
                                 continue;
                             }
@@ -306,7 +316,8 @@ impl BlockBound {
                 None if lo <= hi => self.row.counters[lo as usize..=hi as usize].fill(0),
                 None => {}
                 Some(cols) => {
-                    let parent_words = 2usize << self.word_shift;
+                    let ratio = within.map_or(1, |hb| hb.ratio);
+                    let parent_words = 1usize << (self.word_shift + ratio);
                     for &c in cols {
                         let start = c as usize * parent_words;
                         let end = (start + parent_words).min(lim as usize);
@@ -455,15 +466,21 @@ pub(crate) struct TwoPass {
     pub hot: HotBlocks,
 }
 
+/// log2 of the first pass's block side.
+const COARSE_SHIFT: u32 = 2;
+
 /// Side of the fine pass's blocks in pixels.
 pub(crate) const FINE_SIDE: i32 = 2;
 
 impl TwoPass {
     pub fn new(config: &Config, masks: &Masks) -> Self {
         Self {
-            coarse: BlockBound::new(config, masks, 2, 2),
+            coarse: BlockBound::new(config, masks, COARSE_SHIFT, 1),
             fine: BlockBound::new(config, masks, 1, 1),
-            coarse_hot: HotBlocks::default(),
+            coarse_hot: HotBlocks {
+                ratio: COARSE_SHIFT - 1,
+                ..HotBlocks::default()
+            },
             hot: HotBlocks::default(),
         }
     }
