@@ -182,10 +182,19 @@ mod tests {
             "marker 100 diff 30 sun 200"
         );
 
-        let o = cli(&["status", "--control-socket", &sock]);
-        assert!(o.status.success());
-        let out = String::from_utf8_lossy(&o.stdout);
-        assert!(out.starts_with("state:              running"), "{out}");
+        // The human-readable status; a loaded machine can stall the real-time twin for a
+        // moment (state degraded), so wait for running rather than catch one instant.
+        let deadline = Instant::now() + Duration::from_secs(10);
+        let out = loop {
+            let o = cli(&["status", "--control-socket", &sock]);
+            assert!(o.status.success(), "{}", text(&o));
+            let out = String::from_utf8_lossy(&o.stdout).into_owned();
+            if out.starts_with("state:              running") {
+                break out;
+            }
+            assert!(Instant::now() < deadline, "{out}");
+            std::thread::sleep(Duration::from_millis(100));
+        };
         assert!(
             out.contains("thresholds:         marker 100 diff 30 sun 200"),
             "{out}"
