@@ -20,10 +20,44 @@ pub struct MaskEntry {
     pub z: u8,
 }
 
+/// The bounding box of one layer's entries: `dx` in `dx0..=dx1`, `dy` in `dy0..=dy1`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Extent {
+    /// Smallest column offset.
+    pub dx0: i32,
+    /// Largest column offset.
+    pub dx1: i32,
+    /// Smallest row offset.
+    pub dy0: i32,
+    /// Largest row offset.
+    pub dy1: i32,
+}
+
+impl Extent {
+    fn of(layer: &[MaskEntry]) -> Option<Self> {
+        let first = layer.first()?;
+        let mut e = Self {
+            dx0: first.dx.into(),
+            dx1: first.dx.into(),
+            dy0: first.dy.into(),
+            dy1: first.dy.into(),
+        };
+        for m in layer {
+            e.dx0 = e.dx0.min(m.dx.into());
+            e.dx1 = e.dx1.max(m.dx.into());
+            e.dy0 = e.dy0.min(m.dy.into());
+            e.dy1 = e.dy1.max(m.dy.into());
+        }
+        Some(e)
+    }
+}
+
 /// The masks of every layer 0..M−1, entries in row-major order (dy, then dx, then z).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Masks {
     layers: Vec<Vec<MaskEntry>>,
+    /// Per layer, the bounding box of its entries (derived from `layers`).
+    extents: Vec<Option<Extent>>,
 }
 
 impl Masks {
@@ -82,12 +116,18 @@ impl Masks {
             entries.sort_unstable();
             layers.push(entries);
         }
-        Self { layers }
+        let extents = layers.iter().map(|l| Extent::of(l)).collect();
+        Self { layers, extents }
     }
 
     /// Entries of layer `t` (point age), row-major.
     pub fn layer(&self, t: usize) -> &[MaskEntry] {
         &self.layers[t]
+    }
+
+    /// The bounding box of layer `t`'s entries, `None` for an empty layer (layer 0).
+    pub fn extent(&self, t: usize) -> Option<Extent> {
+        self.extents[t]
     }
 
     /// Number of layers (= M).
@@ -112,6 +152,7 @@ impl Masks {
             .map(|l| l.capacity() * size_of::<MaskEntry>())
             .sum::<usize>()
             + self.layers.capacity() * size_of::<Vec<MaskEntry>>()
+            + self.extents.capacity() * size_of::<Option<Extent>>()
     }
 }
 

@@ -33,6 +33,7 @@
 use crate::config::Config;
 use crate::engine::{forward_to_core, Core, Engine};
 use crate::lazy::{Candidate, Lazy};
+use crate::mask::Extent;
 use crate::result::{FlatStats, Results};
 use crate::slots::Slots;
 use crate::Point;
@@ -53,8 +54,6 @@ pub struct Tracker {
     /// Row-major encoded masks: `offs[row_start[t][dy + c] .. row_start[t][dy + c + 1]]`.
     offs: Vec<u32>,
     row_start: Vec<u32>,
-    /// Per layer: (dy_min, dy_max, dx_min, dx_max), `None` for an empty layer.
-    extent: Vec<Option<(i32, i32, i32, i32)>>,
     shift: u32,
     /// Per (pixel of the current row, cell): the vote key.
     counts: Vec<u32>,
@@ -79,7 +78,6 @@ impl Tracker {
         let rows = core.tables.mask_width;
         let mut offs = Vec::with_capacity(core.masks.total_entries());
         let mut row_start = Vec::with_capacity(core.masks.len() * (rows + 1));
-        let mut extent = Vec::with_capacity(core.masks.len());
         for t in 0..core.masks.len() {
             let layer = core.masks.layer(t);
             // Entries are sorted by (dy, dx, z): each mask row is a contiguous, dx-sorted run.
@@ -91,21 +89,10 @@ impl Tracker {
                 }
             }
             row_start.push(offs.len() as u32);
-            extent.push((!layer.is_empty()).then(|| {
-                let dys = layer.iter().map(|m| i32::from(m.dy));
-                let dxs = layer.iter().map(|m| i32::from(m.dx));
-                (
-                    dys.clone().min().unwrap_or(0),
-                    dys.max().unwrap_or(0),
-                    dxs.clone().min().unwrap_or(0),
-                    dxs.max().unwrap_or(0),
-                )
-            }));
         }
         Self {
             offs,
             row_start,
-            extent,
             shift,
             // The row engine's keys are allocated when it first runs (the lazy path needs none).
             counts: Vec::new(),
@@ -141,11 +128,11 @@ impl Tracker {
         let h = self.core.config.height() as i32;
         self.pairs.clear();
         for (t, frame) in self.core.acc.frames().enumerate() {
-            let Some((dy0, dy1, _, _)) = self.extent[t] else {
+            let Some(ext) = self.core.masks.extent(t) else {
                 continue;
             };
             for &p in frame {
-                let (y0, y1) = ((p.y + dy0).max(0), (p.y + dy1).min(h - 1));
+                let (y0, y1) = ((p.y + ext.dy0).max(0), (p.y + ext.dy1).min(h - 1));
                 if y0 <= y1 {
                     self.pairs.push(Pair {
                         y0,
@@ -211,7 +198,10 @@ impl Tracker {
                 if run.is_empty() {
                     continue;
                 }
-                let (_, _, dx0, dx1) = self.extent[t as usize].unwrap_or_default();
+                // A non-empty run means a non-empty layer.
+                let Some(Extent { dx0, dx1, .. }) = self.core.masks.extent(t as usize) else {
+                    continue;
+                };
                 if p.x + dx0 < 0 || p.x + dx1 >= w {
                     let col = |o: u32| (o >> shift) as i32 + p.x - c;
                     let lo = run.partition_point(|&o| col(o) < 0);
@@ -363,7 +353,6 @@ impl Engine for Tracker {
     fn state_bytes(&self) -> usize {
         self.core.heap_bytes()
             + (self.offs.capacity() + self.row_start.capacity()) * 4
-            + self.extent.capacity() * size_of::<Option<(i32, i32, i32, i32)>>()
             + self.counts.capacity() * 4
             + self.row_key.capacity() * 4
             + (self.pairs.capacity() + self.active.capacity()) * size_of::<Pair>()

@@ -2,27 +2,32 @@
 //! Upper bounds of the flattened maximum per pixel block, cheap enough to compute for the
 //! whole image, tight enough that few blocks reach `hough_thresh`.
 //!
-//! A bound coarsens the Hough column: cell `z = P·q + p` falls into bin `(q / g, p)`, and a
-//! block's bin counts the pairs voting for any of its cells at any of the block's pixels. Each
-//! pair adds at most one to a bin, so a bin count bounds every cell count in it, and the
-//! largest bin count bounds the maxima of the block's pixels. Bins are byte counters packed
+//! A block's bin for cell `z` counts the pairs voting for `z` at any of the block's pixels.
+//! Each pair adds at most one to a bin, so a bin count bounds the cell's count at every pixel
+//! of the block, and the largest bin count bounds their maxima. Bins are byte counters packed
 //! four to a word. The runs of `(word offset, addend)` per (layer, point phase within a block,
 //! block row) are precomputed, so a pair adds its mask row to a block row with one add per
 //! touched word, and a SWAR test on the sums finds the blocks where a bin reaches the
 //! threshold.
 //!
 //! Two bounds run one after the other: 4×4 blocks over the whole image, then 2×2 blocks only
-//! inside the 4×4 blocks that reached the threshold, both with one bin per cell (`g = 1`). A
-//! 2×2 block's bins count a subset of its 4×4 parent's pairs, so the second pass misses
-//! nothing; it is the tighter bound and costs little because few parents are hot. (Measured
-//! on s06: yaw pairs, `g = 2`, in the first pass cost 0.2 M instructions less at the median and
-//! 0.1 M more at the 99th percentile; 8×8 first-pass blocks cost 1.2 M more.)
+//! inside the 4×4 blocks that reached the threshold. A 2×2 block's bins count a subset of its
+//! 4×4 parent's pairs, so the second pass misses nothing; it is the tighter bound and costs
+//! little because few parents are hot. (Measured on s06: bins for pairs of neighbouring yaws
+//! in the first pass cost 0.2 M instructions less at the median and 0.1 M more at the 99th
+//! percentile; 8×8 first-pass blocks cost 1.2 M more.)
 
 use crate::config::Config;
 use crate::mask::Masks;
 use crate::slots::Slots;
 
 use super::probe::Voter;
+
+/// Whether the bounds can run with `voters` voters and threshold `thresh`: a byte counter
+/// holds at most 255 pairs, and the SWAR threshold test needs `1 ≤ thresh ≤ 128`.
+pub(crate) fn accepts(voters: usize, thresh: u32) -> bool {
+    voters <= 255 && (1..=128).contains(&thresh)
+}
 
 /// Counters of one block row in a fixed power-of-two array whenever they fit (752 px at 2×2,
 /// one bin per cell: 376 blocks × 64 words).
@@ -113,13 +118,13 @@ pub(crate) struct BlockBound {
 }
 
 impl BlockBound {
-    /// The bound over blocks of `1 << shift` pixels square, with bins of `yaw_group`
-    /// neighbouring yaws (1: one bin per cell).
-    pub fn new(config: &Config, masks: &Masks, shift: u32, yaw_group: usize) -> Self {
-        let p = config.params();
-        let pitches = p.pitch_steps;
-        let bins = p.yaw_steps.div_ceil(yaw_group) * pitches;
-        let word_shift = bins.div_ceil(4).next_power_of_two().trailing_zeros();
+    /// The bound over blocks of `1 << shift` pixels square.
+    pub fn new(config: &Config, masks: &Masks, shift: u32) -> Self {
+        let word_shift = config
+            .cells()
+            .div_ceil(4)
+            .next_power_of_two()
+            .trailing_zeros();
         let side = 1i32 << shift;
         let mut phases = Vec::with_capacity(masks.len() << (2 * shift));
         let mut starts = Vec::new();
@@ -134,13 +139,11 @@ impl BlockBound {
                 let mut words: Vec<(i32, i32, i32, u32)> = layer
                     .iter()
                     .map(|m| {
-                        let (z, pitches) = (usize::from(m.z), pitches);
-                        let bin = (z / pitches / yaw_group) * pitches + z % pitches;
                         (
                             (ay + i32::from(m.dy)) >> shift,
                             (ax + i32::from(m.dx)) >> shift,
-                            (bin / 4) as i32,
-                            1u32 << (8 * (bin % 4)),
+                            i32::from(m.z / 4),
+                            1u32 << (8 * (m.z % 4)),
                         )
                     })
                     .collect();
@@ -199,9 +202,8 @@ impl BlockBound {
     }
 
     /// Find the blocks whose bound reaches `thresh` and store them in `out`. With `within`
-    /// (the hot blocks of a bound with twice this block side), only blocks inside those are
-    /// counted. `voters` must number at most 255 (byte counters); `thresh` must be in
-    /// `1..=128`.
+    /// (the hot blocks of a bound with `1 << within.ratio` times this block side), only blocks
+    /// inside those are counted. Requires [`accepts`]`(voters.len(), thresh)`.
     pub fn hot_blocks(
         &mut self,
         voters: &[Voter],
@@ -210,7 +212,7 @@ impl BlockBound {
         within: Option<&HotBlocks>,
         out: &mut HotBlocks,
     ) {
-        debug_assert!(voters.len() <= 255 && (1..=128).contains(&thresh));
+        debug_assert!(accepts(voters.len(), thresh));
         let side = 1usize << self.shift;
         let blocks_x = w.div_ceil(side);
         let blocks_y = h.div_ceil(side);
@@ -224,9 +226,10 @@ impl BlockBound {
             counters.hot.resize(blocks_x, false);
         }
         out.clear(blocks_y);
-        // A word has a byte ≥ thresh iff ((c & 0x7f7f7f7f) + hit_k) | c has a top bit set: bytes
-        // ≥ 128 by their own top bit, the others by the carry of adding 128 − thresh.
         let hit_k = (128 - thresh) * 0x0101_0101;
+        // Words per block of `within`.
+        let ratio = within.map_or(0, |hb| hb.ratio);
+        let parent_words = 1i32 << (self.word_shift + ratio);
         self.collect(voters);
         self.active.clear();
         let mut next = 0;
@@ -271,8 +274,6 @@ impl BlockBound {
                     Some(parent_cols) => {
                         // Parent column c covers this pass's blocks c << ratio up to
                         // (c + 1) << ratio, i.e. the run's columns from (c << ratio) − own.
-                        let ratio = within.map_or(1, |hb| hb.ratio);
-                        let parent_words = 1 << (self.word_shift + ratio);
                         let (Some(&c0), Some(&c1)) = (parent_cols.first(), parent_cols.last())
                         else {
                             continue;
@@ -316,11 +317,9 @@ impl BlockBound {
                 None if lo <= hi => self.row.counters[lo as usize..=hi as usize].fill(0),
                 None => {}
                 Some(cols) => {
-                    let ratio = within.map_or(1, |hb| hb.ratio);
-                    let parent_words = 1usize << (self.word_shift + ratio);
                     for &c in cols {
-                        let start = c as usize * parent_words;
-                        let end = (start + parent_words).min(lim as usize);
+                        let start = (c as i32 * parent_words) as usize;
+                        let end = (start + parent_words as usize).min(lim as usize);
                         self.row.counters[start..end].fill(0);
                     }
                 }
@@ -405,8 +404,7 @@ impl RowCounters {
         // are no longer needed: zeroing them keeps later runs through it off this path.
         for e in run {
             let i = (base + e.off) as usize;
-            let c = self.counters[i];
-            if (((c & 0x7f7f_7f7f) + hit_k) | c) & 0x8080_8080 != 0 {
+            if threshold_carries(self.counters[i], hit_k) & TOP_BITS != 0 {
                 let blk = i >> self.word_shift;
                 if !self.hot[blk] {
                     self.hot[blk] = true;
@@ -451,9 +449,22 @@ fn add_run<C: Slots + ?Sized>(run: &[Add], base: i32, hit_k: u32, counters: &mut
         let slot = counters.at((base + e.off) as usize);
         let c = slot.wrapping_add(e.add);
         *slot = c;
-        any |= ((c & 0x7f7f_7f7f) + hit_k) | c;
+        any |= threshold_carries(c, hit_k);
     }
-    any & 0x8080_8080 != 0
+    // Masked once per run, not per word.
+    any & TOP_BITS != 0
+}
+
+/// The top bit of every byte.
+const TOP_BITS: u32 = 0x8080_8080;
+
+/// A word whose [`TOP_BITS`] are set for the bytes of `c` that reach the threshold, for
+/// `hit_k = (128 − thresh) · 0x01010101`: bytes ≥ 128 by their own top bit, the others by the
+/// carry of adding 128 − thresh to their low seven bits (which cannot carry into the next
+/// byte). The other bits are garbage.
+#[inline]
+fn threshold_carries(c: u32, hit_k: u32) -> u32 {
+    ((c & 0x7f7f_7f7f) + hit_k) | c
 }
 
 /// Both passes: 4×4 blocks, then 2×2 blocks inside the hot 4×4 ones.
@@ -475,8 +486,8 @@ pub(crate) const FINE_SIDE: i32 = 2;
 impl TwoPass {
     pub fn new(config: &Config, masks: &Masks) -> Self {
         Self {
-            coarse: BlockBound::new(config, masks, COARSE_SHIFT, 1),
-            fine: BlockBound::new(config, masks, 1, 1),
+            coarse: BlockBound::new(config, masks, COARSE_SHIFT),
+            fine: BlockBound::new(config, masks, 1),
             coarse_hot: HotBlocks {
                 ratio: COARSE_SHIFT - 1,
                 ..HotBlocks::default()

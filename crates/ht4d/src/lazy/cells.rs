@@ -2,16 +2,7 @@
 //! The masks indexed by box cell: the cells `z` that a point of age `t` votes for at
 //! displacement `(dx, dy)`, found in O(1).
 
-use crate::mask::Masks;
-
-/// The bounding box of one layer's mask: `dx` in `dx0..=dx1`, `dy` in `dy0..=dy1`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) struct Extent {
-    pub dx0: i32,
-    pub dx1: i32,
-    pub dy0: i32,
-    pub dy1: i32,
-}
+use crate::mask::{Extent, Masks};
 
 /// A voter's mask box placed in the image: pixels `x0..x0 + width`, `y0..y0 + height`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -47,7 +38,7 @@ impl CellTable {
         let mut zs = Vec::with_capacity(masks.total_entries());
         for t in 0..masks.len() {
             let layer = masks.layer(t);
-            let Some(extent) = extent_of(layer) else {
+            let Some(extent) = masks.extent(t) else {
                 layers.push(None);
                 continue;
             };
@@ -71,11 +62,6 @@ impl CellTable {
             }
         }
         Self { layers, starts, zs }
-    }
-
-    /// The bounding box of layer `t`, `None` for an empty layer.
-    pub fn extent(&self, t: usize) -> Option<Extent> {
-        self.layers[t].map(|b| b.extent)
     }
 
     /// The mask box of a point of age `t` at `(x, y)`, placed in the image, `None` for an
@@ -111,21 +97,4 @@ impl CellTable {
             + self.starts.capacity() * 4
             + self.zs.capacity()
     }
-}
-
-fn extent_of(layer: &[crate::mask::MaskEntry]) -> Option<Extent> {
-    let first = layer.first()?;
-    let mut e = Extent {
-        dx0: first.dx.into(),
-        dx1: first.dx.into(),
-        dy0: first.dy.into(),
-        dy1: first.dy.into(),
-    };
-    for m in layer {
-        e.dx0 = e.dx0.min(m.dx.into());
-        e.dx1 = e.dx1.max(m.dx.into());
-        e.dy0 = e.dy0.min(m.dy.into());
-        e.dy1 = e.dy1.max(m.dy.into());
-    }
-    Some(e)
 }

@@ -30,9 +30,6 @@ use cells::CellTable;
 use probe::{Probe, Voter};
 use touched::{Bitmap, Support};
 
-/// Most voters the block bound's byte counters can take.
-const MAX_VOTERS: usize = 255;
-
 /// A pixel whose exact flattened maximum reaches `hough_thresh`, in raster order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) struct Candidate {
@@ -75,7 +72,7 @@ impl Lazy {
         std::mem::swap(&mut self.probe, &mut self.prev_probe);
         self.voters.clear();
         for (t, frame) in core.acc.frames().enumerate() {
-            if self.cells.extent(t).is_some() {
+            if core.masks.extent(t).is_some() {
                 self.voters.extend(frame.iter().map(|p| Voter {
                     x: p.x,
                     y: p.y,
@@ -95,10 +92,9 @@ impl Lazy {
     }
 
     /// Whether [`Lazy::candidates`] can run for this computation (otherwise the caller uses
-    /// the full row engine): the byte counters hold at most 255 voters, and the SWAR test
-    /// needs `hough_thresh ≤ 128`.
+    /// the full row engine): see [`bound::accepts`].
     pub fn applies(&self, core: &Core) -> bool {
-        self.voters.len() <= MAX_VOTERS && (1..=128).contains(&core.config.hough_thresh())
+        bound::accepts(self.voters.len(), core.config.hough_thresh())
     }
 
     /// The peak candidates in raster order, and the index at the newest frame's points.

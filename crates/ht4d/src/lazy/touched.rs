@@ -3,27 +3,22 @@
 //! mask row's runs of voting columns.
 
 use super::probe::Voter;
-use crate::mask::Masks;
+use crate::mask::{Extent, Masks};
 
 /// Per layer and mask row, the column runs `[dx0, dx1]` that hold at least one vote.
 #[derive(Debug, Clone)]
 pub(crate) struct Support {
     center: i32,
     rows: usize,
-    /// Per layer: the rows `dy0..=dy1` that hold votes (an empty range for an empty layer).
-    dy_range: Vec<(i32, i32)>,
-    /// Per layer: every row in `dy_range` is a single run (the masks are discs), so the rows'
-    /// runs are consecutive in `runs`.
-    single: Vec<bool>,
+    /// Per layer: the bounding box of its votes (`Masks::extent`).
+    extents: Vec<Option<Extent>>,
     /// CSR over (layer, row `dy + center`): runs `runs[start[k]..start[k + 1]]`.
     start: Vec<u32>,
     runs: Vec<(i16, i16)>,
-    /// Per layer: the columns `dx0..=dx1` that hold votes.
-    dx_range: Vec<(i32, i32)>,
-    /// Per (layer, x mod 32, row of `dy_range`): the row's pixels as whole words, for a point
+    /// Per (layer, x mod 32, row of the extent): the row's pixels as whole words, for a point
     /// at x = 32·q + phase: words `q + first ..` of the image row get `masks[at .. at + n]`.
     words: Vec<RowWords>,
-    /// Per layer: index into `words` of phase 0, row `dy0`.
+    /// Per layer: index into `words` of phase 0, the extent's first row.
     words_at: Vec<usize>,
     masks: Vec<u32>,
 }
@@ -41,14 +36,9 @@ impl Support {
         let c = center as i32;
         let mut start = Vec::with_capacity(masks.len() * mask_width + 1);
         let mut runs = Vec::new();
-        let mut dy_range = Vec::with_capacity(masks.len());
+        let extents: Vec<Option<Extent>> = (0..masks.len()).map(|t| masks.extent(t)).collect();
         for t in 0..masks.len() {
-            let layer = masks.layer(t);
-            dy_range.push(match (layer.first(), layer.last()) {
-                (Some(a), Some(b)) => (a.dy.into(), b.dy.into()),
-                _ => (1, 0),
-            });
-            let mut e = layer.iter().peekable();
+            let mut e = masks.layer(t).iter().peekable();
             for dy in -c..=c {
                 start.push(runs.len() as u32);
                 let mut open: Option<(i16, i16)> = None;
@@ -66,24 +56,12 @@ impl Support {
             }
         }
         start.push(runs.len() as u32);
-        let single = (0..masks.len())
-            .map(|t| {
-                let (dy0, dy1) = dy_range[t];
-                (dy0..=dy1).all(|dy| {
-                    let k = t * mask_width + (dy + c) as usize;
-                    start[k + 1] - start[k] == 1
-                })
-            })
-            .collect();
-        let dx_range: Vec<(i32, i32)> = (0..masks.len())
-            .map(|t| {
-                let dxs = masks.layer(t).iter().map(|m| i32::from(m.dx));
-                (dxs.clone().min().unwrap_or(1), dxs.max().unwrap_or(0))
-            })
-            .collect();
         let (mut words, mut words_at, mut word_masks) = (Vec::new(), Vec::new(), Vec::new());
-        for (t, &(dy0, dy1)) in dy_range.iter().enumerate() {
+        for (t, extent) in extents.iter().enumerate() {
             words_at.push(words.len());
+            let Some(&Extent { dy0, dy1, .. }) = extent.as_ref() else {
+                continue;
+            };
             for phase in 0..32 {
                 for dy in dy0..=dy1 {
                     let k = t * mask_width + (dy + c) as usize;
@@ -117,12 +95,10 @@ impl Support {
         Self {
             center: c,
             rows: mask_width,
-            dy_range,
-            dx_range,
+            extents,
             words,
             words_at,
             masks: word_masks,
-            single,
             start,
             runs,
         }
@@ -131,9 +107,7 @@ impl Support {
     pub fn heap_bytes(&self) -> usize {
         self.start.capacity() * 4
             + self.runs.capacity() * 4
-            + self.dy_range.capacity() * 8
-            + self.single.capacity()
-            + self.dx_range.capacity() * 8
+            + self.extents.capacity() * size_of::<Option<Extent>>()
             + self.words.capacity() * size_of::<RowWords>()
             + self.words_at.capacity() * size_of::<usize>()
             + self.masks.capacity() * 4
@@ -156,13 +130,14 @@ impl Bitmap {
         let (wi, hi) = (w as i32, h as i32);
         for v in voters {
             let t = v.t as usize;
-            let (dy0, dy1) = support.dy_range[t];
+            let Some(Extent { dx0, dx1, dy0, dy1 }) = support.extents[t] else {
+                continue;
+            };
             let (y0, y1) = ((v.y + dy0).max(0), (v.y + dy1).min(hi - 1));
             if y0 > y1 {
                 continue;
             }
             let mut row = y0 as usize * self.words_per_row;
-            let (dx0, dx1) = support.dx_range[t];
             if v.x + dx0 >= 0 && v.x + dx1 < wi {
                 // Inside the image: OR precomputed words.
                 let q = (v.x >> 5) as usize;
@@ -179,31 +154,20 @@ impl Bitmap {
                 }
                 continue;
             }
-            // CSR index of the mask row of image row y0.
+            // Near the left or right border: clip each run of the mask rows.
             let k0 = t * support.rows + (y0 - v.y + support.center) as usize;
-            let mut put = |a: i16, b: i16, row: usize| {
-                let (x0, x1) = (
-                    (v.x + i32::from(a)).max(0),
-                    (v.x + i32::from(b)).min(wi - 1),
-                );
-                if x0 <= x1 {
-                    set_run(&mut self.bits, row, x0 as usize, x1 as usize);
-                }
-            };
-            if support.single[t] {
-                let s = support.start[k0] as usize;
-                for &(a, b) in &support.runs[s..s + (y1 - y0) as usize + 1] {
-                    put(a, b, row);
-                    row += self.words_per_row;
-                }
-            } else {
-                for k in k0..=k0 + (y1 - y0) as usize {
-                    let (s, e) = (support.start[k] as usize, support.start[k + 1] as usize);
-                    for &(a, b) in &support.runs[s..e] {
-                        put(a, b, row);
+            for k in k0..=k0 + (y1 - y0) as usize {
+                let (s, e) = (support.start[k] as usize, support.start[k + 1] as usize);
+                for &(a, b) in &support.runs[s..e] {
+                    let (x0, x1) = (
+                        (v.x + i32::from(a)).max(0),
+                        (v.x + i32::from(b)).min(wi - 1),
+                    );
+                    if x0 <= x1 {
+                        set_run(&mut self.bits, row, x0 as usize, x1 as usize);
                     }
-                    row += self.words_per_row;
                 }
+                row += self.words_per_row;
             }
         }
     }
