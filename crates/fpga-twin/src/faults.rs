@@ -26,6 +26,9 @@ pub struct Faults {
     overflow: Option<(u32, u32)>,
     /// Frames whose detection words are XORed with this pattern.
     corrupt: Option<(u32, u32)>,
+    /// DMA-330 completions to withhold: the channel stops at its program's end but its event
+    /// flag is cleared and no interrupt is raised.
+    withhold_dma: u32,
 }
 
 /// What to do with one interrupt.
@@ -74,6 +77,17 @@ impl Faults {
     /// XOR every detection word of the next `frames` frames with `pattern`.
     pub fn corrupt_words(&mut self, frames: u32, pattern: u32) {
         self.corrupt = Some((frames, pattern));
+    }
+
+    /// Withhold the next `n` DMA-330 completions (the channel stops without its completion
+    /// flag and without an interrupt: the jammed DMA of issue 17).
+    pub fn withhold_dma_completions(&mut self, n: u32) {
+        self.withhold_dma = self.withhold_dma.saturating_add(n);
+    }
+
+    /// DMA completions armed to be withheld since the last call (hands them to the DMAC model).
+    pub fn take_dma_withhold(&mut self) -> u32 {
+        std::mem::take(&mut self.withhold_dma)
     }
 
     /// Disarm everything.

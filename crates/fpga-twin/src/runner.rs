@@ -109,6 +109,8 @@ impl Core {
     /// Register reconciliation, DMA doorbell, delayed interrupts.
     fn service(&mut self) -> Result<(), TwinError> {
         self.pipeline.poll()?;
+        let withhold = self.lock().faults.take_dma_withhold();
+        self.dma.withhold_completions(withhold);
         let raised = self.dma.poll()?;
         for n in 0..8u8 {
             if raised & (1 << n) != 0 {
@@ -121,10 +123,11 @@ impl Core {
                 self.irq.raise(line, false);
             }
         }
-        let dma_steps = self.dma.steps();
+        let (dma_steps, dma_withheld) = (self.dma.steps(), self.dma.withheld());
         let irq = self.irq.stats();
         let mut s = self.lock();
         s.stats.dma_steps = dma_steps;
+        s.stats.dma_withheld = dma_withheld;
         s.stats.irq = irq;
         Ok(())
     }

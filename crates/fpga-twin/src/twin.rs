@@ -114,6 +114,8 @@ pub struct TwinStats {
     pub truncated: u64,
     /// DMA-330 channel instructions executed.
     pub dma_steps: u64,
+    /// DMA-330 completions withheld by fault injection.
+    pub dma_withheld: u64,
     /// Interrupt endpoint counters.
     pub irq: IrqStats,
 }
