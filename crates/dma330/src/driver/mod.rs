@@ -16,9 +16,11 @@ use std::time::{Duration, Instant};
 use fpga_regs::{BusError, RegisterBus};
 
 mod error;
+pub mod footprint;
 mod wait;
 
 pub use error::DmaError;
+pub use footprint::{verify_program, Footprint, PhysRange, ProgramError};
 pub use wait::{EventWaiter, Polling};
 
 use crate::isa::{Channel, Event};
