@@ -97,7 +97,11 @@ impl Default for CameraConfig {
 pub struct DeviceConfig {
     /// The uvdar_irq kernel module's character device.
     pub irq: PathBuf,
-    /// Physical memory, for the register windows (needs CAP_SYS_RAWIO).
+    /// How the register windows, the frame BRAM and the DMA-330 are mapped: through the
+    /// kernel module's windows (`kmod`, the default) or `/dev/mem` (`devmem`, bring-up only).
+    pub access: MemAccess,
+    /// Physical memory, used only with `access = "devmem"` or `udmabuf_access = "mem"`
+    /// (needs CAP_SYS_RAWIO).
     pub mem: PathBuf,
     /// The u-dma-buf device name (`/dev/<name>`, `/sys/class/u-dma-buf/<name>`).
     pub udmabuf: String,
@@ -106,6 +110,22 @@ pub struct DeviceConfig {
     pub udmabuf_access: UdmabufAccess,
     /// The I²C bus of the MT9V034 camera.
     pub i2c: PathBuf,
+    /// A frame copy not complete after this many milliseconds is a DMA fault (the channel is
+    /// killed and the next frame starts afresh); 34 to 2000 (2 to 120 frame periods).
+    pub dma_timeout_ms: u64,
+}
+
+/// Allowed `device.dma_timeout_ms`.
+pub const DMA_TIMEOUT_MS: std::ops::RangeInclusive<u64> = 34..=2000;
+
+/// How the daemon maps physical windows (docs/daemon.md, "Device access").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MemAccess {
+    /// mmap() of `device.irq` at the offsets of the windows the module declares.
+    Kmod,
+    /// `device.mem` (`/dev/mem`) at physical addresses: bring-up fallback, logged and reported.
+    Devmem,
 }
 
 impl Default for DeviceConfig {
@@ -116,6 +136,8 @@ impl Default for DeviceConfig {
             udmabuf: "udmabuf0".into(),
             udmabuf_access: UdmabufAccess::Device,
             i2c: "/dev/i2c-1".into(),
+            access: MemAccess::Kmod,
+            dma_timeout_ms: 100,
         }
     }
 }
@@ -315,6 +337,14 @@ impl Config {
             value: value.to_string(),
             reason,
         };
+        let dev = &self.device;
+        if !DMA_TIMEOUT_MS.contains(&dev.dma_timeout_ms) {
+            return Err(invalid(
+                "device.dma_timeout_ms",
+                &dev.dma_timeout_ms,
+                "must be 34 to 2000",
+            ));
+        }
         let d = &self.detection;
         if d.max_markers == 0 {
             return Err(invalid(

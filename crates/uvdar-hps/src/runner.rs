@@ -85,14 +85,14 @@ pub fn prepare(setup: Setup, target: Target) -> Result<Prepared, CliError> {
             sequences_for(&setup.config, false)?,
         ),
         Target::Devroot(root) => (
-            DevicePaths::devroot(root),
+            DevicePaths::devroot(root).with_settings(&setup.config.device),
             sequences_for(&setup.config, true)?,
         ),
         #[cfg(feature = "twin")]
         Target::Twin { seed, fast } => {
             let env = crate::twin_env::TwinEnv::start(*seed, *fast, None)
                 .map_err(|e| CliError::failure(e.to_string()))?;
-            let paths = DevicePaths::devroot(&env.devroot);
+            let paths = DevicePaths::devroot(&env.devroot).with_settings(&setup.config.device);
             let seqs = env.sequences.clone();
             truth = Some(env.truth_fn());
             scene_seed = Some(env.seed);

@@ -121,6 +121,8 @@ const _: () = {
     assert!(offset_of!(RawLineInfo, trigger) == 4 && offset_of!(RawLineInfo, enabled) == 8);
     assert!(offset_of!(RawLineInfo, masked) == 12 && offset_of!(RawLineInfo, name) == 16);
     assert!(size_of::<RawDeviceInfo>() == 16);
+    assert!(size_of::<RawWindowInfo>() == WINDOW_INFO_SIZE);
+    assert!(offset_of!(RawWindowInfo, mmap_offset) == 24 && offset_of!(RawWindowInfo, name) == 32);
     assert!(size_of::<RawCounters>() == 32 && offset_of!(RawCounters, interrupts) == 8);
     assert!(offset_of!(RawCounters, masks) == 16 && offset_of!(RawCounters, dropped) == 24);
     assert!(size_of::<RawWindowInfo>() == 48 && offset_of!(RawWindowInfo, phys) == 8);
@@ -192,6 +194,80 @@ impl RawLineInfo {
         b[12..16].copy_from_slice(&self.masked.to_ne_bytes());
         b[16..32].copy_from_slice(&self.name);
         b
+    }
+}
+
+/// Size of `struct uvdar_irq_window_info` (one entry of the twin's window table).
+pub const WINDOW_INFO_SIZE: usize = 48;
+
+/// Size of a control packet a reader sends to the twin's socket ([`RawControl`]).
+pub const CONTROL_SIZE: usize = 8;
+
+/// [`RawControl::op`]: enable (re-arm) line `line`, the socket's `UVDAR_IRQ_IOC_ENABLE`.
+pub const CONTROL_ENABLE: u32 = 1;
+
+impl RawWindowInfo {
+    /// Decode one window-table entry.
+    pub fn from_bytes(b: &[u8; WINDOW_INFO_SIZE]) -> Self {
+        let u64_at = |o: usize| {
+            let mut w = [0u8; 8];
+            w.copy_from_slice(&b[o..o + 8]);
+            u64::from_ne_bytes(w)
+        };
+        let mut name = [0u8; NAME_LEN];
+        name.copy_from_slice(&b[32..48]);
+        Self {
+            index: u32_at(b, 0),
+            padding: u32_at(b, 4),
+            phys: u64_at(8),
+            size: u64_at(16),
+            mmap_offset: u64_at(24),
+            name,
+        }
+    }
+
+    /// Encode one window-table entry (what the twin sends after the line table).
+    pub fn to_bytes(&self) -> [u8; WINDOW_INFO_SIZE] {
+        let mut b = [0u8; WINDOW_INFO_SIZE];
+        b[0..4].copy_from_slice(&self.index.to_ne_bytes());
+        b[4..8].copy_from_slice(&self.padding.to_ne_bytes());
+        b[8..16].copy_from_slice(&self.phys.to_ne_bytes());
+        b[16..24].copy_from_slice(&self.size.to_ne_bytes());
+        b[24..32].copy_from_slice(&self.mmap_offset.to_ne_bytes());
+        b[32..48].copy_from_slice(&self.name);
+        b
+    }
+}
+
+/// A request from a reader of the twin's socket to the twin (the socket's ioctls): two
+/// native-endian `u32`, the operation ([`CONTROL_ENABLE`]) and the line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RawControl {
+    /// Operation.
+    pub op: u32,
+    /// Line index.
+    pub line: u32,
+}
+
+impl RawControl {
+    /// Encode.
+    pub fn to_bytes(&self) -> [u8; CONTROL_SIZE] {
+        let mut b = [0u8; CONTROL_SIZE];
+        b[0..4].copy_from_slice(&self.op.to_ne_bytes());
+        b[4..8].copy_from_slice(&self.line.to_ne_bytes());
+        b
+    }
+
+    /// Decode.
+    pub fn from_bytes(b: &[u8; CONTROL_SIZE]) -> Self {
+        let mut w = [0u8; 4];
+        w.copy_from_slice(&b[0..4]);
+        let op = u32::from_ne_bytes(w);
+        w.copy_from_slice(&b[4..8]);
+        Self {
+            op,
+            line: u32::from_ne_bytes(w),
+        }
     }
 }
 

@@ -159,8 +159,8 @@ impl IrqDevice {
             })
     }
 
-    /// The register windows the device can mmap (empty for the twin's socket, whose windows
-    /// are the devroot's `mem` file).
+    /// The register windows the device can mmap: from `UVDAR_IRQ_IOC_WINDOW_INFO`, or the
+    /// twin's window table (windows of the devroot's `mem` file; empty if it sent none).
     pub fn windows(&self) -> &[Window] {
         &self.windows
     }
@@ -209,9 +209,8 @@ impl IrqDevice {
                     e,
                 )
             }),
-            Backend::Socket => Err(IrqError::Unsupported {
-                op: if enable { "enable" } else { "disable" },
-            }),
+            Backend::Socket if enable => self.send_control(crate::abi::CONTROL_ENABLE, line),
+            Backend::Socket => Err(IrqError::Unsupported { op: "disable" }),
         }
     }
 
@@ -219,10 +218,22 @@ impl IrqDevice {
     ///
     /// A level line that fired while nobody had the device open stays masked (no reader saw its
     /// record, so nobody re-armed it); call this once after opening and after servicing the
-    /// FPGA sources. Lines another opener disabled stay disabled. The twin never masks: `Ok(0)`.
+    /// FPGA sources. Lines another opener disabled stay disabled. The twin's socket cannot be
+    /// asked for the current state: every level line is sent a re-arm (a no-op for a line that
+    /// is not masked, as for the module), and the count is of the lines the table from connect
+    /// showed masked.
     pub fn rearm_masked(&mut self) -> Result<usize, IrqError> {
         if self.backend == Backend::Socket {
-            return Ok(0);
+            let mut n = 0;
+            for index in 0..self.lines.len() {
+                if self.lines[index].trigger != crate::types::Trigger::Level {
+                    continue;
+                }
+                let line = u32::try_from(index).unwrap_or(u32::MAX);
+                self.enable(line)?;
+                n += usize::from(std::mem::take(&mut self.lines[index].masked));
+            }
+            return Ok(n);
         }
         let mut n = 0;
         for index in 0..self.lines.len() {

@@ -2,16 +2,24 @@
 //! The serving side of the twin's socket protocol (`DEVROOT/uvdar-irq.sock`).
 //!
 //! The twin binds a SOCK_SEQPACKET socket; on each connection it first sends one packet with
-//! the line table (N × `struct uvdar_irq_line_info`), then one packet per interrupt holding
-//! exactly one `struct uvdar_irq_event`. SOCK_SEQPACKET keeps record boundaries, so a reader
-//! sees whole records as it does from the char device.
+//! the line table (N × `struct uvdar_irq_line_info`), then optionally one packet with the
+//! window table (M × `struct uvdar_irq_window_info`, 48 bytes each: the windows of the devroot's
+//! `mem` a reader may map, as `UVDAR_IRQ_IOC_WINDOW_INFO` reports them), then one packet per
+//! interrupt holding exactly one `struct uvdar_irq_event`. SOCK_SEQPACKET keeps record
+//! boundaries, so a reader sees whole records as it does from the char device.
+//!
+//! A reader may send control packets ([`abi::RawControl`], 8 bytes): `CONTROL_ENABLE` re-arms a
+//! masked level line, like `UVDAR_IRQ_IOC_ENABLE`.
 
 use std::os::fd::{AsFd, AsRawFd, BorrowedFd, OwnedFd};
 use std::path::{Path, PathBuf};
 
 use nix::sys::socket::{self, AddressFamily, Backlog, MsgFlags, SockFlag, SockType, UnixAddr};
 
-use crate::abi::{self, RawEvent, RawLineInfo, TRIGGER_EDGE, TRIGGER_LEVEL};
+use crate::abi::{
+    self, RawControl, RawEvent, RawLineInfo, RawWindowInfo, CONTROL_SIZE, TRIGGER_EDGE,
+    TRIGGER_LEVEL,
+};
 use crate::error::IrqError;
 use crate::types::Trigger;
 
@@ -96,7 +104,62 @@ pub fn encode_line_table(lines: &[(&str, Trigger)]) -> Result<Vec<u8>, IrqError>
     Ok(out)
 }
 
+/// Encode a window table: `(name, phys, size)`, window i gets index i, `mmap_offset = phys`.
+pub fn encode_window_table(windows: &[(&str, u64, u64)]) -> Result<Vec<u8>, IrqError> {
+    if windows.is_empty() || windows.len() > abi::MAX_WINDOWS {
+        return Err(IrqError::BadLineTable {
+            reason: format!(
+                "{} windows, 1 to {} allowed",
+                windows.len(),
+                abi::MAX_WINDOWS
+            ),
+        });
+    }
+    let mut out = Vec::with_capacity(windows.len() * abi::WINDOW_INFO_SIZE);
+    for (i, &(name, phys, size)) in windows.iter().enumerate() {
+        let name = abi::encode_name(name).ok_or_else(|| IrqError::BadLineTable {
+            reason: format!("window name {name:?} longer than 15 bytes or has a NUL"),
+        })?;
+        let info = RawWindowInfo {
+            index: u32::try_from(i).unwrap_or(u32::MAX),
+            padding: 0,
+            phys,
+            size,
+            mmap_offset: phys,
+            name,
+        };
+        out.extend_from_slice(&info.to_bytes());
+    }
+    Ok(out)
+}
+
 impl EndpointConn {
+    /// Send the window table (right after the line table).
+    pub fn send_window_table(&self, windows: &[(&str, u64, u64)]) -> Result<(), IrqError> {
+        self.send_packet(&encode_window_table(windows)?)
+    }
+
+    /// A control packet the reader sent, without blocking: `Ok(None)` when none is queued,
+    /// [`IrqError::DeviceGone`] when the reader closed its end. A packet that is not exactly
+    /// one control record is refused ([`IrqError::ShortRead`]).
+    pub fn recv_control(&self) -> Result<Option<RawControl>, IrqError> {
+        let mut b = [0u8; CONTROL_SIZE + 1];
+        match socket::recv(self.fd.as_raw_fd(), &mut b, MsgFlags::MSG_DONTWAIT) {
+            Ok(0) => Err(IrqError::DeviceGone),
+            Ok(CONTROL_SIZE) => {
+                let mut rec = [0u8; CONTROL_SIZE];
+                rec.copy_from_slice(&b[..CONTROL_SIZE]);
+                Ok(Some(RawControl::from_bytes(&rec)))
+            }
+            Ok(n) => Err(IrqError::ShortRead {
+                got: n,
+                record: CONTROL_SIZE,
+            }),
+            Err(nix::errno::Errno::EAGAIN) => Ok(None),
+            Err(e) => Err(IrqError::sys("recv", e)),
+        }
+    }
+
     /// Wrap a connected socket (for example one end of a `socketpair`).
     pub fn from_fd(fd: OwnedFd) -> Self {
         Self { fd }

@@ -9,10 +9,10 @@ use std::time::Duration;
 use nix::errno::Errno;
 use nix::sys::socket::{self, AddressFamily, MsgFlags, SockFlag, SockType, UnixAddr};
 
-use crate::abi::{self, RawEvent, RawLineInfo, EVENT_SIZE, LINE_INFO_SIZE};
+use crate::abi::{self, RawEvent, RawLineInfo, EVENT_SIZE, LINE_INFO_SIZE, WINDOW_INFO_SIZE};
 use crate::device::{decode, poll_readable, Backend, IrqDevice, BATCH};
 use crate::error::IrqError;
-use crate::types::Line;
+use crate::types::{Line, Window};
 
 impl IrqDevice {
     /// Connect to the twin's SOCK_SEQPACKET endpoint and take its line table (the first packet).
@@ -61,7 +61,39 @@ impl IrqDevice {
             return Err(IrqError::DeviceGone);
         }
         let lines = parse_line_table(&buf[..n])?;
-        Ok(Self::new(fd, Backend::Socket, path, lines, Vec::new(), 0))
+        // The window table, if the twin sends one, is queued right behind the line table (the
+        // twin sends both before any record); an event record (24 bytes) is left for reading.
+        let mut wbuf = vec![0u8; abi::MAX_WINDOWS * WINDOW_INFO_SIZE + 1];
+        let windows = match socket::recv(
+            fd.as_raw_fd(),
+            &mut wbuf,
+            MsgFlags::MSG_DONTWAIT | MsgFlags::MSG_PEEK,
+        ) {
+            Ok(n) if n > 0 && n % WINDOW_INFO_SIZE == 0 => {
+                socket::recv(fd.as_raw_fd(), &mut wbuf, MsgFlags::MSG_DONTWAIT)
+                    .map_err(|e| IrqError::sys("recv", e))?;
+                parse_window_table(&wbuf[..n])?
+            }
+            Ok(n) if n > abi::MAX_WINDOWS * WINDOW_INFO_SIZE => {
+                return Err(IrqError::BadLineTable {
+                    reason: format!("a window table of more than {n} bytes"),
+                })
+            }
+            _ => Vec::new(),
+        };
+        Ok(Self::new(fd, Backend::Socket, path, lines, windows, 0))
+    }
+
+    /// Send one control packet to the twin.
+    pub(crate) fn send_control(&self, op: u32, line: u32) -> Result<(), IrqError> {
+        let rec = abi::RawControl { op, line }.to_bytes();
+        socket::send(
+            self.fd.as_raw_fd(),
+            &rec,
+            MsgFlags::MSG_DONTWAIT | MsgFlags::MSG_NOSIGNAL,
+        )
+        .map_err(|e| IrqError::sys("send", e))?;
+        Ok(())
     }
 
     pub(crate) fn read_socket(&mut self, have_some: bool) -> Result<Vec<RawEvent>, IrqError> {
@@ -85,6 +117,30 @@ impl IrqDevice {
         }
         Ok(raws)
     }
+}
+
+/// Parse the twin's window table: M whole `struct uvdar_irq_window_info`, window i at index i,
+/// page aligned, without overflow.
+pub fn parse_window_table(packet: &[u8]) -> Result<Vec<Window>, IrqError> {
+    let bad = |reason: String| IrqError::BadLineTable { reason };
+    let mut out = Vec::new();
+    for (i, chunk) in packet.chunks_exact(WINDOW_INFO_SIZE).enumerate() {
+        let mut rec = [0u8; WINDOW_INFO_SIZE];
+        rec.copy_from_slice(chunk);
+        let raw = abi::RawWindowInfo::from_bytes(&rec);
+        let ok = raw.index as usize == i
+            && raw.size > 0
+            && raw.phys % 4096 == 0
+            && raw.size % 4096 == 0
+            && raw.phys.checked_add(raw.size).is_some()
+            && raw.mmap_offset.checked_add(raw.size).is_some()
+            && abi::decode_name(&raw.name).is_some();
+        if !ok {
+            return Err(bad(format!("window entry {i} is malformed: {raw:?}")));
+        }
+        out.push(Window::from_raw(&raw));
+    }
+    Ok(out)
 }
 
 /// Parse the twin's first packet: N whole `struct uvdar_irq_line_info`, line i at index i.

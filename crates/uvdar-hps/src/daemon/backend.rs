@@ -57,6 +57,21 @@ pub enum BackendError {
         /// The names that exist.
         offered: String,
     },
+    /// A mapping lies outside every window the interrupt device declares (the kernel module
+    /// refuses it; the twin's devroot is held to the same rule).
+    #[error("{what} at {phys:#x}+{len:#x} lies outside the windows of {device} ({windows})")]
+    OutsideWindows {
+        /// What was to be mapped.
+        what: &'static str,
+        /// Physical address.
+        phys: u64,
+        /// Length.
+        len: u64,
+        /// The device whose windows were searched.
+        device: String,
+        /// The declared windows.
+        windows: String,
+    },
     /// A register access failed.
     #[error("register access failed: {0}")]
     Bus(String),
@@ -173,6 +188,17 @@ pub trait Backend {
     /// Periodic work without an interrupt (see [`Backend::poll_interval`]).
     fn poll(&mut self, _out: &mut Vec<HwEvent>) -> Result<(), BackendError> {
         Ok(())
+    }
+
+    /// What the backend maps through `/dev/mem` (`windows`, `udmabuf`); empty when nothing is
+    /// (the default: the module's windows and u-dma-buf's node). For `status`.
+    fn dev_mem(&self) -> Vec<String> {
+        Vec::new()
+    }
+
+    /// Frame copies that missed their deadline (each is also one of the DMA faults).
+    fn dma_timeouts(&self) -> u64 {
+        0
     }
 
     /// Stop the FPGA pipeline (called once on shutdown).

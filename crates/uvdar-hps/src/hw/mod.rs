@@ -4,18 +4,27 @@
 //! | what            | board                                   | twin devroot            |
 //! |-----------------|-----------------------------------------|-------------------------|
 //! | interrupts      | `/dev/uvdar-irq` (uvdar_irq char device)| `DEVROOT/uvdar-irq.sock`|
-//! | registers, BRAM | `/dev/mem` (CAP_SYS_RAWIO)              | `DEVROOT/mem`           |
+//! | registers, BRAM, DMAC | mmap of `/dev/uvdar-irq` at its declared windows | `DEVROOT/mem` at the windows the socket declares |
+//! | (fallback)      | `/dev/mem` with `access = "devmem"` only | `DEVROOT/mem` anywhere  |
 //! | u-dma-buf       | `/dev/udmabuf0` (cached, sync ioctls)   | `DEVROOT/mem` at phys   |
 //! | u-dma-buf attrs | `/sys/class/u-dma-buf/udmabuf0`         | `DEVROOT/udmabuf0`      |
 //!
 //! Start-up refuses, with a message naming the device, a missing node, missing permissions, a
-//! bitstream that is not the UVDAR design, and a u-dma-buf too small for the rings.
+//! bitstream that is not the UVDAR design, a u-dma-buf too small for the rings, and a mapping
+//! outside the interrupt device's declared windows ([`PhysMapper`]).
+//!
+//! Level-triggered lines: the module masks a level line after its record until user space
+//! re-arms it. The backend re-arms every masked line at open (a daemon killed between a
+//! record and its re-arm left it masked), re-arms each line after its record whether or not
+//! servicing it succeeded, and re-arms every masked line after a record that says records were
+//! lost (one of them may have been the record of a line now masked).
 
 mod dma;
 mod layout;
 mod paths;
 mod udmabuf;
 mod udmabuf_ioctl;
+mod windows;
 
 use std::path::Path;
 use std::time::Duration;
@@ -31,6 +40,8 @@ pub use self::layout::Layout;
 pub use self::paths::DevicePaths;
 use self::udmabuf::Direction;
 pub use self::udmabuf::{UdmaBuf, UdmabufMap};
+pub use self::windows::PhysMapper;
+use crate::config::MemAccess;
 use crate::daemon::backend::{Backend, BackendError, DetectionFrame, HwEvent};
 use crate::thresholds::Thresholds;
 
@@ -64,6 +75,8 @@ pub struct HwBackend {
     /// DMA-330 frame copies; `None`: CPU copy (no `dma0` line or no DMAC).
     dma: Option<dma::FrameDma>,
     dma_line: Option<u32>,
+    /// What goes through `/dev/mem` (empty by default), for `status`.
+    dev_mem: Vec<String>,
 }
 
 fn open_err(path: &Path, e: impl std::fmt::Display) -> BackendError {
@@ -71,6 +84,18 @@ fn open_err(path: &Path, e: impl std::fmt::Display) -> BackendError {
         path: path.display().to_string(),
         reason: e.to_string(),
     }
+}
+
+/// An error and its sources, `: `-separated.
+fn chain(e: &dyn std::error::Error) -> String {
+    let mut msg = e.to_string();
+    let mut src = e.source();
+    while let Some(s) = src {
+        msg.push_str(": ");
+        msg.push_str(&s.to_string());
+        src = s.source();
+    }
+    msg
 }
 
 fn bus(e: FpgaError) -> BackendError {
@@ -96,8 +121,27 @@ impl HwBackend {
                 })
         };
         let lines = [find(FRAME_LINE)?, find(DET_LINE)?, find(REPLAY_LINE)?];
-        let regs = MmioRegion::open(&paths.mem, map::REGS_PHYS, regmap::REGS_SIZE)
-            .map_err(|e| open_err(&paths.mem, e))?;
+        let mut dev_mem = Vec::new();
+        let mapper = match paths.access {
+            MemAccess::Kmod => PhysMapper::Windows {
+                path: paths.windows.clone(),
+                windows: irq.windows().to_vec(),
+            },
+            MemAccess::Devmem => {
+                tracing::warn!(
+                    mem = %paths.mem.display(),
+                    "device.access = \"devmem\": registers, frame BRAM and DMA-330 are mapped \
+                     through /dev/mem (bring-up fallback, needs CAP_SYS_RAWIO)"
+                );
+                dev_mem.push("windows".to_owned());
+                PhysMapper::DevMem(paths.mem.clone())
+            }
+        };
+        if matches!(paths.udmabuf, UdmabufMap::DevMem(_)) {
+            tracing::warn!("device.udmabuf_access = \"mem\": the u-dma-buf is mapped through /dev/mem");
+            dev_mem.push("udmabuf".to_owned());
+        }
+        let regs = mapper.map("the FPGA registers", map::REGS_PHYS, regmap::REGS_SIZE)?;
         let fpga = Fpga::new(regs).map_err(bus)?;
         let design_id = fpga.design_id().map_err(bus)?;
         match fpga.check_design() {
@@ -117,8 +161,7 @@ impl HwBackend {
             }
             Err(e) => return Err(bus(e)),
         }
-        let bram = MmioRegion::open(&paths.mem, map::FRAME_BRAM.base, map::FRAME_BYTES)
-            .map_err(|e| open_err(&paths.mem, e))?;
+        let bram = mapper.map("the frame BRAM", map::FRAME_BRAM.base, map::FRAME_BYTES)?;
         let (phys, size) = udmabuf::attributes(&paths.udmabuf_attrs)?;
         let layout = Layout::new(ring_slots);
         let name = paths
@@ -134,9 +177,12 @@ impl HwBackend {
         }
         let buf = UdmaBuf::open(&paths.udmabuf, &paths.udmabuf_attrs, phys, layout.total())?;
         let dma_line = irq.line(DMA_LINE).ok().map(|l| l.index);
-        let dma = match dma_line.map(|_| dma::FrameDma::open(&paths.mem, &buf, &layout)) {
+        let dma = match dma_line
+            .map(|_| dma::FrameDma::open(&mapper, &buf, &layout, paths.dma_timeout))
+        {
             Some(Ok(d)) => Some(d),
             Some(Err(e)) => {
+                let e = chain(&e);
                 tracing::warn!(error = %e, "DMA-330 unavailable, frames are copied by the CPU");
                 None
             }
@@ -162,8 +208,17 @@ impl HwBackend {
             source: VideoSource::Camera,
             dma,
             dma_line,
+            dev_mem,
         };
         hw.start()?;
+        // Sources are cleared and the pipeline runs: re-arm what a previous daemon left masked.
+        let rearmed = hw
+            .irq
+            .rearm_masked()
+            .map_err(|e| BackendError::Irq(e.to_string()))?;
+        if rearmed > 0 {
+            tracing::info!(lines = rearmed, "re-armed masked interrupt lines");
+        }
         Ok(hw)
     }
 
@@ -214,7 +269,9 @@ impl HwBackend {
                 Ok(false) => out.push(HwEvent::FrameSkipped { frame }),
                 Err(e) => {
                     d.stop();
-                    out.push(HwEvent::DmaFault { message: e });
+                    out.push(HwEvent::DmaFault {
+                        message: chain(&e),
+                    });
                     out.push(HwEvent::FrameSkipped { frame });
                 }
             }
@@ -256,6 +313,13 @@ impl HwBackend {
             }
             dma::Completion::Fault(job, message) => {
                 out.push(HwEvent::DmaFault { message });
+                out.push(HwEvent::FrameSkipped { frame: job.frame });
+            }
+            dma::Completion::Timeout(job, message) => {
+                tracing::warn!(frame = job.frame, %message, "frame DMA timed out, channel killed");
+                out.push(HwEvent::DmaFault {
+                    message: format!("timeout: {message}"),
+                });
                 out.push(HwEvent::FrameSkipped { frame: job.frame });
             }
             dma::Completion::Running | dma::Completion::Idle => {}
@@ -330,21 +394,41 @@ impl Backend for HwBackend {
                     });
                 }
                 out.push(HwEvent::Interrupt { line: name });
-                if ev.line == self.lines[0] {
-                    self.on_frame(out)?;
+                let served = if ev.line == self.lines[0] {
+                    self.on_frame(out)
                 } else if ev.line == self.lines[1] {
-                    self.on_detections(ev.timestamp_ns, out)?;
+                    self.on_detections(ev.timestamp_ns, out)
                 } else if Some(ev.line) == self.dma_line {
                     self.on_dma(out);
+                    Ok(())
                 } else if ev.line == self.lines[2] {
-                    let frame = self.fpga.replay_done().map_err(bus)?;
-                    self.fpga.ack_irq(IrqSet::REPLAY).map_err(bus)?;
-                    out.push(HwEvent::ReplayConsumed { frame });
-                }
+                    self.fpga
+                        .replay_done()
+                        .and_then(|frame| {
+                            self.fpga.ack_irq(IrqSet::REPLAY)?;
+                            out.push(HwEvent::ReplayConsumed { frame });
+                            Ok(())
+                        })
+                        .map_err(bus)
+                } else {
+                    Ok(())
+                };
+                // Re-arm whether or not servicing succeeded: an error must not leave the level
+                // line masked for good (a source still asserted fires again at once).
                 if ev.masked {
                     self.irq
                         .enable(ev.line)
                         .map_err(|e| BackendError::Irq(e.to_string()))?;
+                }
+                if ev.overflow || ev.lost > 0 {
+                    // A lost record may have been a level line's: it stays masked until re-armed.
+                    self.irq
+                        .rearm_masked()
+                        .map_err(|e| BackendError::Irq(e.to_string()))?;
+                }
+                if let Err(e) = served {
+                    self.events = events;
+                    return Err(e);
                 }
             }
             self.events = events;
@@ -426,6 +510,14 @@ impl Backend for HwBackend {
     fn poll(&mut self, out: &mut Vec<HwEvent>) -> Result<(), BackendError> {
         self.on_dma(out);
         Ok(())
+    }
+
+    fn dev_mem(&self) -> Vec<String> {
+        self.dev_mem.clone()
+    }
+
+    fn dma_timeouts(&self) -> u64 {
+        self.dma.as_ref().map_or(0, dma::FrameDma::timeouts)
     }
 
     fn stop(&mut self) {

@@ -2,16 +2,22 @@
 //! Where the hardware backend finds its devices: the board's nodes or a twin devroot.
 
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 use super::udmabuf::UdmabufMap;
-use crate::config::UdmabufAccess;
+use crate::config::{MemAccess, UdmabufAccess};
 
 /// Where the backend finds its devices.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct DevicePaths {
     /// Interrupt endpoint: the char device, or the twin's socket.
     pub irq: PathBuf,
-    /// Physical memory (register windows, frame BRAM).
+    /// The file the declared windows are mapped from: the module's char device on the board
+    /// (the same node as `irq`), `DEVROOT/mem` on the twin.
+    pub windows: PathBuf,
+    /// How the register windows, the BRAM and the DMAC are mapped.
+    pub access: MemAccess,
+    /// Physical memory, for `access = devmem` only.
     pub mem: PathBuf,
     /// How the u-dma-buf is mapped and synced.
     pub udmabuf: UdmabufMap,
@@ -21,6 +27,8 @@ pub struct DevicePaths {
     pub i2c: PathBuf,
     /// True on the twin (the name reported by `status`).
     pub twin: bool,
+    /// Deadline of one frame copy.
+    pub dma_timeout: Duration,
 }
 
 impl DevicePaths {
@@ -28,6 +36,8 @@ impl DevicePaths {
     pub fn board(c: &crate::config::DeviceConfig) -> Self {
         Self {
             irq: c.irq.clone(),
+            windows: c.irq.clone(),
+            access: c.access,
             mem: c.mem.clone(),
             udmabuf: match c.udmabuf_access {
                 UdmabufAccess::Device => UdmabufMap::Device(Path::new("/dev").join(&c.udmabuf)),
@@ -36,6 +46,7 @@ impl DevicePaths {
             udmabuf_attrs: Path::new("/sys/class/u-dma-buf").join(&c.udmabuf),
             i2c: c.i2c.clone(),
             twin: false,
+            dma_timeout: Duration::from_millis(c.dma_timeout_ms),
         }
     }
 
@@ -45,12 +56,22 @@ impl DevicePaths {
     pub fn devroot(root: &Path) -> Self {
         Self {
             irq: root.join("uvdar-irq.sock"),
+            windows: root.join("mem"),
+            access: MemAccess::Kmod,
             mem: root.join("mem"),
             udmabuf: UdmabufMap::PhysFile(root.join("mem")),
             udmabuf_attrs: root.join("udmabuf0"),
             i2c: root.join("i2c-1.sock"),
             twin: true,
+            dma_timeout: Duration::from_millis(crate::config::DeviceConfig::default().dma_timeout_ms),
         }
+    }
+
+    /// Apply the `[device]` settings that also hold on the twin (`access`, `dma_timeout_ms`).
+    pub fn with_settings(mut self, c: &crate::config::DeviceConfig) -> Self {
+        self.access = c.access;
+        self.dma_timeout = Duration::from_millis(c.dma_timeout_ms);
+        self
     }
 }
 
@@ -70,7 +91,10 @@ mod tests {
             DevicePaths::board(&c).udmabuf,
             UdmabufMap::DevMem("/dev/mem".into())
         );
+        assert_eq!(p.windows, Path::new("/dev/uvdar-irq"));
+        assert_eq!(p.access, MemAccess::Kmod, "no /dev/mem unless configured");
         let t = DevicePaths::devroot(Path::new("/tmp/dr"));
         assert_eq!(t.udmabuf, UdmabufMap::PhysFile("/tmp/dr/mem".into()));
+        assert_eq!(t.access, MemAccess::Kmod);
     }
 }
