@@ -128,6 +128,11 @@ impl DmaModel {
         Ok(raised)
     }
 
+    /// Level of the event interrupt lines (INTMIS): bit n = "dmaN" asserted.
+    pub fn irq_lines(&self) -> u32 {
+        self.dmac.irq_lines()
+    }
+
     /// Instructions executed by the channels so far.
     pub fn steps(&self) -> u64 {
         self.dmac.steps()

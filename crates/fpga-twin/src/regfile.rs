@@ -10,11 +10,13 @@
 //!   daemon's; the twin reads them when it needs them (thresholds at frame start);
 //! - **REPLAY_FRAME** is a doorbell: a changed value starts processing the replay frame
 //!   (so consecutive submissions must use different numbers, as the daemon numbers frames);
-//! - **IRQ_EDGE (W1C)**: an enabled source's event is delivered as an interrupt record and
-//!   acknowledged at once (the twin plays the FPGA and the kernel module's acknowledgement),
-//!   so the register normally reads 0 and any daemon write of 1s is seen and applied. Events of
-//!   disabled sources stay latched; clearing one is seen only if the written value differs
-//!   from the latched set (writing back exactly what was read cannot be told from no write);
+//! - **IRQ_EDGE (W1C)** and the level lines: an enabled source's event *asserts* its line
+//!   (IRQ_STATUS shows it) until the daemon clears it by writing its bit to IRQ_EDGE, as the
+//!   FPGA's level interrupt stays high until acknowledged. The asserted bits of enabled sources
+//!   are not published in IRQ_EDGE itself (a write of 1s must differ from what memory holds
+//!   to be seen: the one concession to passive shared memory), so any daemon write of 1s is
+//!   seen and applied. Events of disabled sources stay latched and are published; clearing
+//!   one is seen only if the written value differs from the latched set;
 //! - **DET_OVERFLOWS (read-to-clear)**: a read cannot be seen at all, so the twin's counter
 //!   counts truncated frames since CONTROL.RUN rose and is never cleared by reads.
 
@@ -31,6 +33,8 @@ pub struct RegFile {
     owned: [Option<u32>; WORDS],
     /// Latched IRQ_EDGE bits (events of disabled sources).
     edge: u32,
+    /// Asserted lines of enabled sources, not yet cleared by the daemon.
+    asserted: u32,
     /// Last REPLAY_FRAME value acted on.
     replay_seen: u32,
 }
@@ -65,6 +69,7 @@ impl RegFile {
             bus,
             owned,
             edge: 0,
+            asserted: 0,
             replay_seen: 0,
         })
     }
@@ -93,6 +98,18 @@ impl RegFile {
         self.publish_edge()
     }
 
+    /// Assert the lines of enabled sources `bits` (until the daemon clears them).
+    pub fn assert_lines(&mut self, bits: u32) -> Result<(), BusError> {
+        self.asserted |= bits;
+        self.publish_edge()
+    }
+
+    /// The asserted lines (enabled sources not cleared yet, and latched ones now enabled),
+    /// as IRQ_STATUS shows them.
+    pub fn asserted(&self) -> Result<u32, BusError> {
+        Ok((self.asserted | self.edge) & self.irq_mask()?)
+    }
+
     /// Clear latched IRQ_EDGE bits (CONTROL.RUN rising, or an acknowledged event).
     pub fn clear_latched(&mut self, bits: u32) -> Result<(), BusError> {
         self.edge &= !bits;
@@ -103,7 +120,7 @@ impl RegFile {
         let mask = self.bus.read32(regmap::IRQ_MASK.offset)?;
         self.owned[regmap::IRQ_EDGE.offset / 4] = Some(self.edge);
         self.bus.write32(regmap::IRQ_EDGE.offset, self.edge)?;
-        self.set(regmap::IRQ_STATUS, self.edge & mask)
+        self.set(regmap::IRQ_STATUS, (self.edge | self.asserted) & mask)
     }
 
     /// Reconcile the block with what the daemon wrote since the last poll.
@@ -118,8 +135,9 @@ impl RegFile {
             }
             if i == edge_word {
                 // A W1C write: the value now in memory is the set of bits written as 1.
-                res.acked |= found & self.edge;
+                res.acked |= found & (self.edge | self.asserted);
                 self.edge &= !found;
+                self.asserted &= !found;
                 self.publish_edge()?;
             } else {
                 res.restored += 1;
@@ -133,7 +151,7 @@ impl RegFile {
         }
         // IRQ_STATUS follows the mask the daemon may have changed.
         let mask = self.bus.read32(regmap::IRQ_MASK.offset)?;
-        self.set(regmap::IRQ_STATUS, self.edge & mask)?;
+        self.set(regmap::IRQ_STATUS, (self.edge | self.asserted) & mask)?;
         Ok(res)
     }
 

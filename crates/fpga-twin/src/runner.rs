@@ -42,6 +42,8 @@ pub(crate) struct Core {
     pub(crate) stop: Arc<AtomicBool>,
     pub(crate) delayed: VecDeque<(Instant, IrqLine)>,
     pub(crate) source_index: u64,
+    /// Lines whose next record is lost (the `lose` fault), by line index.
+    pub(crate) lose_next: [bool; crate::irq::LINE_NAMES.len()],
 }
 
 impl Core {
@@ -106,8 +108,12 @@ impl Core {
         Ok(())
     }
 
-    /// Register reconciliation, DMA doorbell, delayed interrupts.
+    /// Register reconciliation, DMA doorbell, delayed interrupts, then the level lines: every
+    /// asserted line that is not masked fires (see [`crate::irq`]).
     fn service(&mut self) -> Result<(), TwinError> {
+        // Re-arms first: a source the daemon cleared before re-arming is then seen cleared.
+        self.irq.take_rearms();
+        std::sync::atomic::fence(Ordering::SeqCst);
         self.pipeline.poll()?;
         let withhold = self.lock().faults.take_dma_withhold();
         self.dma.withhold_completions(withhold);
@@ -120,9 +126,10 @@ impl Core {
         let now = Instant::now();
         while self.delayed.front().is_some_and(|&(t, _)| t <= now) {
             if let Some((_, line)) = self.delayed.pop_front() {
-                self.irq.raise(line, false);
+                self.assert_line(line)?;
             }
         }
+        self.fire_asserted()?;
         let (dma_steps, dma_withheld) = (self.dma.steps(), self.dma.withheld());
         let irq = self.irq.stats();
         let mut s = self.lock();
@@ -164,6 +171,7 @@ impl Core {
         for &line in &rep.irqs {
             self.raise(line)?;
         }
+        self.fire_asserted()?;
         let mut s = self.lock();
         s.stats.ticks += 1;
         if let Some(e) = source_err {
@@ -187,8 +195,68 @@ impl Core {
         Ok(())
     }
 
-    /// Raise one interrupt: FPGA sources follow IRQ_MASK (a disabled source latches in
-    /// IRQ_EDGE), then the armed faults decide its fate.
+    /// Assert an FPGA source's line (dmaN lines follow the DMAC's INTMIS instead).
+    fn assert_line(&mut self, line: IrqLine) -> Result<(), TwinError> {
+        let bit = match line {
+            IrqLine::Frame => regmap::irq::FRAME.mask(),
+            IrqLine::Detections => regmap::irq::DETECTIONS.mask(),
+            IrqLine::Replay => regmap::irq::REPLAY.mask(),
+            IrqLine::Dma(_) => return Ok(()),
+        };
+        self.pipeline.regs_mut().assert_lines(bit)?;
+        Ok(())
+    }
+
+    /// The module's handler for every asserted, unmasked line: one record each, line masked.
+    fn fire_asserted(&mut self) -> Result<(), TwinError> {
+        let fpga = self.pipeline.regs_mut().asserted()?;
+        let dma = self.dma.irq_lines();
+        let lines = [
+            (IrqLine::Frame, fpga & regmap::irq::FRAME.mask() != 0),
+            (IrqLine::Detections, fpga & regmap::irq::DETECTIONS.mask() != 0),
+            (IrqLine::Replay, fpga & regmap::irq::REPLAY.mask() != 0),
+        ]
+        .into_iter()
+        .chain((0..8u8).map(|n| (IrqLine::Dma(n), dma & (1 << n) != 0)));
+        for (line, asserted) in lines {
+            if asserted {
+                self.fire(line);
+            }
+        }
+        Ok(())
+    }
+
+    /// [`Self::fire_asserted`] for one line.
+    fn fire_asserted_line(&mut self, line: IrqLine) -> Result<(), TwinError> {
+        let asserted = match line {
+            IrqLine::Dma(n) => self.dma.irq_lines() & (1 << n) != 0,
+            _ => {
+                let bits = self.pipeline.regs_mut().asserted()?;
+                let bit = match line {
+                    IrqLine::Frame => regmap::irq::FRAME.mask(),
+                    IrqLine::Detections => regmap::irq::DETECTIONS.mask(),
+                    _ => regmap::irq::REPLAY.mask(),
+                };
+                bits & bit != 0
+            }
+        };
+        if asserted {
+            self.fire(line);
+        }
+        Ok(())
+    }
+
+    fn fire(&mut self, line: IrqLine) {
+        if !self.irq.is_masked(line) {
+            let lose = std::mem::take(&mut self.lose_next[line.index() as usize]);
+            self.irq.raise(line, lose);
+        }
+    }
+
+    /// One source event: FPGA sources follow IRQ_MASK (a disabled source latches in
+    /// IRQ_EDGE), then the armed faults decide its fate; the line then fires through
+    /// [`Self::fire_asserted`]. For dmaN lines the level is the DMAC's INTMIS, so only the
+    /// `lose` fault applies to them.
     fn raise(&mut self, line: IrqLine) -> Result<(), TwinError> {
         let bit = match line {
             IrqLine::Frame => Some(regmap::irq::FRAME.mask()),
@@ -204,12 +272,19 @@ impl Core {
         }
         let fate = self.lock().faults.irq_fate(line);
         match fate {
-            IrqFate::Deliver => self.irq.raise(line, false),
-            IrqFate::Lose => self.irq.raise(line, true),
-            IrqFate::Drop => {}
-            IrqFate::Delay(d) => self.delayed.push_back((Instant::now() + d, line)),
+            IrqFate::Deliver => self.assert_line(line)?,
+            IrqFate::Lose => {
+                self.lose_next[line.index() as usize] = true;
+                self.assert_line(line)?;
+            }
+            IrqFate::Drop => return Ok(()),
+            IrqFate::Delay(d) => {
+                self.delayed.push_back((Instant::now() + d, line));
+                return Ok(());
+            }
         }
-        Ok(())
+        // Fire at once, in the order the events happened.
+        self.fire_asserted_line(line)
     }
 }
 

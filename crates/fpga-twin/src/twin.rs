@@ -174,6 +174,7 @@ impl Twin {
             stop: stop.clone(),
             delayed: VecDeque::new(),
             source_index: 0,
+            lose_next: Default::default(),
         };
         let thread = std::thread::Builder::new()
             .name("fpga-twin".into())

@@ -60,6 +60,28 @@ mod tests {
         (dev.lines()[ev.line as usize].name.clone(), ev.seqno)
     }
 
+    /// The next record, serviced as the daemon does: clear the FPGA source, re-arm the line.
+    fn serve(fpga: &Fpga<MmioRegion>, dev: &mut IrqDevice) -> (String, u32) {
+        let (name, seqno) = next(dev);
+        let set = match name.as_str() {
+            "frame" => IrqSet::FRAME,
+            "detections" => IrqSet::DETECTIONS,
+            "replay" => IrqSet::REPLAY,
+            _ => IrqSet::NONE,
+        };
+        fpga.ack_irq(set).unwrap();
+        // Passive shared memory: a second W1C store before the twin's next poll would
+        // overwrite this one, so wait until the twin shows the source cleared.
+        let t0 = std::time::Instant::now();
+        while fpga.irq_status().unwrap().bits() & set.bits() != 0 {
+            assert!(t0.elapsed() < Duration::from_secs(2), "source {name} never cleared");
+            std::thread::sleep(Duration::from_micros(100));
+        }
+        let line = dev.line(&name).unwrap().index;
+        dev.enable(line).unwrap();
+        (name, seqno)
+    }
+
     #[test]
     fn registers_interrupts_and_detection_slots() {
         let dir = TempDir::new("roundtrip");
@@ -72,8 +94,11 @@ mod tests {
         );
         let mut dev = IrqDevice::connect(twin.irq_socket_path(), Duration::from_secs(5)).unwrap();
         configure(&fpga, VideoSource::Camera);
-        twin.step(3).unwrap();
-        let got: Vec<(String, u32)> = (0..6).map(|_| next(&mut dev)).collect();
+        let mut got: Vec<(String, u32)> = Vec::new();
+        for _ in 0..3 {
+            twin.step(1).unwrap();
+            got.extend((0..2).map(|_| serve(&fpga, &mut dev)));
+        }
         let want: Vec<(String, u32)> = (1..=3)
             .flat_map(|s| [("frame".to_owned(), s), ("detections".to_owned(), s)])
             .collect();

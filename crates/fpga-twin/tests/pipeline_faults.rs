@@ -62,14 +62,42 @@ mod tests {
     }
 
     impl Rig {
+        /// The next record, serviced as the daemon does (level lines): clear the FPGA source,
+        /// re-arm the line, and re-arm every masked line after a record that says some were lost.
         fn next(&mut self, timeout: Duration) -> Option<(String, u32)> {
             let ev = self.dev.next_event(Some(timeout)).unwrap()?;
-            Some((self.dev.lines()[ev.line as usize].name.clone(), ev.seqno))
+            let name = self.dev.lines()[ev.line as usize].name.clone();
+            let set = match name.as_str() {
+                "frame" => IrqSet::FRAME,
+                "detections" => IrqSet::DETECTIONS,
+                "replay" => IrqSet::REPLAY,
+                _ => IrqSet::NONE,
+            };
+            self.fpga.ack_irq(set).unwrap();
+            // Passive shared memory: a second W1C store before the twin's next poll would
+            // overwrite this one, so wait until the twin shows the source cleared.
+            let t0 = std::time::Instant::now();
+            while self.fpga.irq_status().unwrap().bits() & set.bits() != 0 {
+                assert!(t0.elapsed() < Duration::from_secs(2), "source {name} never cleared");
+                std::thread::sleep(Duration::from_micros(100));
+            }
+            self.dev.enable(ev.line).unwrap();
+            if ev.overflow {
+                self.dev.rearm_masked().unwrap();
+            }
+            Some((name, ev.seqno))
         }
         fn names(&mut self, n: usize) -> Vec<(String, u32)> {
             (0..n)
                 .map(|_| self.next(Duration::from_secs(5)).expect("an interrupt"))
                 .collect()
+        }
+        /// `n` records in line order (a re-arm the twin has not seen yet when the next tick
+        /// comes delays that line's record behind the others of the tick).
+        fn sorted(&mut self, n: usize) -> Vec<(String, u32)> {
+            let mut v = self.names(n);
+            v.sort_by_key(|(name, _)| self.dev.line(name).map_or(u32::MAX, |l| l.index));
+            v
         }
         fn quiet(&mut self) -> bool {
             self.next(Duration::from_millis(100)).is_none()
@@ -156,8 +184,10 @@ mod tests {
             FrameSource::Scene(Box::new(scene(3))),
             VideoSource::Camera,
         );
-        r.twin.step(2).unwrap();
-        assert_eq!(r.names(4).len(), 4);
+        for _ in 0..2 {
+            r.twin.step(1).unwrap();
+            assert_eq!(r.names(2).len(), 2);
+        }
         r.fpga
             .set_control(Control {
                 run: true,
@@ -202,24 +232,26 @@ mod tests {
             VideoSource::Camera,
         );
         r.twin.faults(|f| f.drop_irqs(IrqLine::Detections, 1));
-        r.twin.step(2).unwrap();
+        r.twin.step(1).unwrap();
+        assert_eq!(r.names(1), [ev("frame", 1)]);
+        r.twin.step(1).unwrap();
         // Dropped at the source: no record and no seqno for frame 0's detections.
-        assert_eq!(
-            r.names(3),
-            [ev("frame", 1), ev("frame", 2), ev("detections", 1)]
-        );
+        assert_eq!(r.sorted(2), [ev("frame", 2), ev("detections", 1)]);
         r.twin.faults(|f| f.lose_irqs(IrqLine::Frame, 1));
         r.twin.step(1).unwrap();
-        // Lost on the way: the seqno moved on.
+        // Lost on the way: the seqno moved on, the next record says records were lost, and
+        // the reader's re-arm of the masked frame line delivers the still asserted source.
         assert_eq!(r.names(1), [ev("detections", 2)]);
+        assert_eq!(r.names(1), [ev("frame", 4)]);
+        assert!(r.quiet());
         r.twin.step(1).unwrap();
-        assert_eq!(r.names(2), [ev("frame", 4), ev("detections", 3)]);
+        assert_eq!(r.sorted(2), [ev("frame", 5), ev("detections", 3)]);
         r.twin
             .faults(|f| f.delay_irqs(IrqLine::Frame, Some(Duration::from_millis(300))));
         let t0 = Instant::now();
         r.twin.step(1).unwrap();
         assert_eq!(r.names(1), [ev("detections", 4)]);
-        assert_eq!(r.names(1), [ev("frame", 5)]);
+        assert_eq!(r.names(1), [ev("frame", 6)]);
         assert!(
             t0.elapsed() >= Duration::from_millis(290),
             "{:?}",

@@ -2,7 +2,7 @@
 //! The serving side of the twin's socket protocol (`DEVROOT/uvdar-irq.sock`).
 //!
 //! The twin binds a SOCK_SEQPACKET socket; on each connection it first sends one packet with
-//! the line table (N × `struct uvdar_irq_line_info`), then optionally one packet with the
+//! the line table (N × `struct uvdar_irq_line_info`), then one packet with the
 //! window table (M × `struct uvdar_irq_window_info`, 48 bytes each: the windows of the devroot's
 //! `mem` a reader may map, as `UVDAR_IRQ_IOC_WINDOW_INFO` reports them), then one packet per
 //! interrupt holding exactly one `struct uvdar_irq_event`. SOCK_SEQPACKET keeps record
@@ -79,13 +79,19 @@ impl AsFd for EndpointListener {
 
 /// Encode a line table: line i gets index i. Names must fit 15 bytes.
 pub fn encode_line_table(lines: &[(&str, Trigger)]) -> Result<Vec<u8>, IrqError> {
+    let states: Vec<(&str, Trigger, bool)> = lines.iter().map(|&(n, t)| (n, t, false)).collect();
+    encode_line_states(&states)
+}
+
+/// Encode a line table with each line's masked state (a level line delivered and not re-armed).
+pub fn encode_line_states(lines: &[(&str, Trigger, bool)]) -> Result<Vec<u8>, IrqError> {
     if lines.is_empty() || lines.len() > abi::MAX_LINES {
         return Err(IrqError::BadLineTable {
             reason: format!("{} lines, 1 to {} allowed", lines.len(), abi::MAX_LINES),
         });
     }
     let mut out = Vec::with_capacity(lines.len() * abi::LINE_INFO_SIZE);
-    for (i, (name, trigger)) in lines.iter().enumerate() {
+    for (i, &(name, trigger, masked)) in lines.iter().enumerate() {
         let name = abi::encode_name(name).ok_or_else(|| IrqError::BadLineTable {
             reason: format!("line name {name:?} longer than 15 bytes or has a NUL"),
         })?;
@@ -96,7 +102,7 @@ pub fn encode_line_table(lines: &[(&str, Trigger)]) -> Result<Vec<u8>, IrqError>
                 Trigger::Level => TRIGGER_LEVEL,
             },
             enabled: 1,
-            masked: 0,
+            masked: u32::from(masked),
             name,
         };
         out.extend_from_slice(&info.to_bytes());
@@ -134,6 +140,11 @@ pub fn encode_window_table(windows: &[(&str, u64, u64)]) -> Result<Vec<u8>, IrqE
 }
 
 impl EndpointConn {
+    /// Send the line table with masked states (must be the first packet).
+    pub fn send_line_states(&self, lines: &[(&str, Trigger, bool)]) -> Result<(), IrqError> {
+        self.send_packet(&encode_line_states(lines)?)
+    }
+
     /// Send the window table (right after the line table).
     pub fn send_window_table(&self, windows: &[(&str, u64, u64)]) -> Result<(), IrqError> {
         self.send_packet(&encode_window_table(windows)?)

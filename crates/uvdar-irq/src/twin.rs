@@ -61,26 +61,20 @@ impl IrqDevice {
             return Err(IrqError::DeviceGone);
         }
         let lines = parse_line_table(&buf[..n])?;
-        // The window table, if the twin sends one, is queued right behind the line table (the
-        // twin sends both before any record); an event record (24 bytes) is left for reading.
+        // The window table follows at once (the twin sends both before any record).
+        if !poll_readable(fd.as_fd(), Some(timeout))? {
+            return Err(IrqError::NoLineTable {
+                path: path.to_owned(),
+                timeout_ms: u64::try_from(timeout.as_millis()).unwrap_or(u64::MAX),
+            });
+        }
         let mut wbuf = vec![0u8; abi::MAX_WINDOWS * WINDOW_INFO_SIZE + 1];
-        let windows = match socket::recv(
-            fd.as_raw_fd(),
-            &mut wbuf,
-            MsgFlags::MSG_DONTWAIT | MsgFlags::MSG_PEEK,
-        ) {
-            Ok(n) if n > 0 && n % WINDOW_INFO_SIZE == 0 => {
-                socket::recv(fd.as_raw_fd(), &mut wbuf, MsgFlags::MSG_DONTWAIT)
-                    .map_err(|e| IrqError::sys("recv", e))?;
-                parse_window_table(&wbuf[..n])?
-            }
-            Ok(n) if n > abi::MAX_WINDOWS * WINDOW_INFO_SIZE => {
-                return Err(IrqError::BadLineTable {
-                    reason: format!("a window table of more than {n} bytes"),
-                })
-            }
-            _ => Vec::new(),
-        };
+        let n = socket::recv(fd.as_raw_fd(), &mut wbuf, MsgFlags::MSG_DONTWAIT)
+            .map_err(|e| IrqError::sys("recv", e))?;
+        if n == 0 {
+            return Err(IrqError::DeviceGone);
+        }
+        let windows = parse_window_table(&wbuf[..n])?;
         Ok(Self::new(fd, Backend::Socket, path, lines, windows, 0))
     }
 
@@ -119,10 +113,20 @@ impl IrqDevice {
     }
 }
 
-/// Parse the twin's window table: M whole `struct uvdar_irq_window_info`, window i at index i,
-/// page aligned, without overflow.
+/// Parse the twin's window table (its second packet): 1 to 4 whole
+/// `struct uvdar_irq_window_info`, window i at index i, page aligned, without overflow.
 pub fn parse_window_table(packet: &[u8]) -> Result<Vec<Window>, IrqError> {
     let bad = |reason: String| IrqError::BadLineTable { reason };
+    if packet.is_empty()
+        || packet.len() % WINDOW_INFO_SIZE != 0
+        || packet.len() > abi::MAX_WINDOWS * WINDOW_INFO_SIZE
+    {
+        return Err(bad(format!(
+            "a window table of {} bytes is not 1 to {} entries of {WINDOW_INFO_SIZE}",
+            packet.len(),
+            abi::MAX_WINDOWS
+        )));
+    }
     let mut out = Vec::new();
     for (i, chunk) in packet.chunks_exact(WINDOW_INFO_SIZE).enumerate() {
         let mut rec = [0u8; WINDOW_INFO_SIZE];

@@ -16,6 +16,7 @@ const LINES: &[(&str, Trigger)] = &[
     ("detections", Trigger::Edge),
     ("replay", Trigger::Level),
 ];
+const WINDOWS: &[(&str, u64, u64)] = &[("fpga", 0xFF20_0000, 0x20_0000)];
 const T: Option<Duration> = Some(Duration::from_secs(5));
 
 fn sock_path(name: &str) -> PathBuf {
@@ -47,9 +48,55 @@ where
 }
 
 #[test]
+fn the_window_table_follows_and_a_re_arm_reaches_the_endpoint() {
+    let (mut dev, h, path) = serve("windows", |c| {
+        c.send_line_table(LINES).unwrap();
+        c.send_window_table(WINDOWS).unwrap();
+        // Wait for the reader's re-arms of the level line.
+        let mut got = Vec::new();
+        for _ in 0..500 {
+            while let Some(ctl) = c.recv_control().unwrap() {
+                got.push((ctl.op, ctl.line));
+            }
+            if !got.is_empty() {
+                break;
+            }
+            thread::sleep(Duration::from_millis(10));
+        }
+        assert_eq!(got, [(uvdar_irq::abi::CONTROL_ENABLE, 2)]);
+    });
+    let w = &dev.windows()[0];
+    assert_eq!((w.name.as_str(), w.phys, w.size), ("fpga", 0xFF20_0000, 0x20_0000));
+    // Only the level line ("replay") is re-armed.
+    dev.rearm_masked().unwrap();
+    h.join().unwrap();
+    assert!(dev.disable(0).is_err(), "disable stays unsupported on the socket");
+    std::fs::remove_file(path).unwrap();
+}
+
+#[test]
+fn a_missing_or_malformed_window_table_is_refused() {
+    let path = sock_path("badwin");
+    let listener = EndpointListener::bind(&path).unwrap();
+    let h = thread::spawn(move || {
+        let c = listener.accept().unwrap();
+        c.send_line_table(LINES).unwrap();
+        c.send_packet(&[0u8; 50]).unwrap();
+        thread::sleep(Duration::from_millis(200));
+    });
+    match IrqDevice::open(&path) {
+        Err(IrqError::BadLineTable { reason }) => assert!(reason.contains("50 bytes"), "{reason}"),
+        other => panic!("expected BadLineTable, got {other:?}"),
+    }
+    h.join().unwrap();
+    std::fs::remove_file(path).unwrap();
+}
+
+#[test]
 fn line_table_events_gaps_and_hang_up() {
     let (mut dev, h, path) = serve("basic", |c| {
         c.send_line_table(LINES).unwrap();
+        c.send_window_table(WINDOWS).unwrap();
         for (line, seq) in [(0, 1), (0, 2), (1, 7), (0, 5), (1, 8)] {
             c.send_event(&ev(line, seq, u64::from(seq) * 1000)).unwrap();
         }
@@ -91,6 +138,7 @@ fn packets_that_are_not_one_record_are_reported() {
     for (name, len) in [("short", 23usize), ("long", 25)] {
         let (mut dev, h, path) = serve(name, move |c| {
             c.send_line_table(LINES).unwrap();
+        c.send_window_table(WINDOWS).unwrap();
             c.send_packet(&vec![0u8; len]).unwrap();
         });
         let err = dev.next_event(T).unwrap_err();
@@ -108,6 +156,7 @@ fn packets_that_are_not_one_record_are_reported() {
 fn events_for_unknown_lines_and_control_ops_are_errors() {
     let (mut dev, h, path) = serve("badline", |c| {
         c.send_line_table(LINES).unwrap();
+        c.send_window_table(WINDOWS).unwrap();
         c.send_event(&ev(3, 1, 1)).unwrap();
     });
     let err = dev.next_event(T).unwrap_err();
@@ -116,8 +165,12 @@ fn events_for_unknown_lines_and_control_ops_are_errors() {
         "{err}"
     );
     assert!(matches!(
-        dev.enable(0),
-        Err(IrqError::Unsupported { op: "enable" })
+        dev.disable(0),
+        Err(IrqError::Unsupported { op: "disable" })
+    ));
+    assert!(matches!(
+        dev.enable(9),
+        Err(IrqError::LineOutOfRange { line: 9, count: 3 })
     ));
     assert!(matches!(
         dev.disable(7),
@@ -169,6 +222,7 @@ fn the_descriptor_drives_a_mio_poll() {
     let (tx, rx) = std::sync::mpsc::channel::<()>();
     let (mut dev, h, path) = serve("mio", move |c| {
         c.send_line_table(LINES).unwrap();
+        c.send_window_table(WINDOWS).unwrap();
         rx.recv().unwrap();
         c.send_event(&ev(1, 1, 42)).unwrap();
         rx.recv().unwrap();

@@ -227,8 +227,10 @@ impl FrameDma {
             super::udmabuf::Direction::ToDevice,
         )
         .map_err(FrameDmaError::Sync)?;
-        // A channel left running by a previous daemon would race with ours.
+        // A channel left running by a previous daemon would race with ours; a completion it
+        // left signalled would hold the (level) dma0 line asserted.
         driver.recover(channel)?;
+        driver.check(channel, event)?;
         Ok(Self {
             driver,
             channel,
@@ -322,6 +324,8 @@ impl FrameDma {
     /// Check the channel after a `dma0` interrupt (or periodically while busy).
     pub fn complete(&mut self) -> Completion {
         let Some(job) = self.busy else {
+            // A stale flag (a copy this daemon gave up on) would keep the level line asserted.
+            let _ = self.driver.check(self.channel, self.event);
             return Completion::Idle;
         };
         match self.driver.check(self.channel, self.event) {
