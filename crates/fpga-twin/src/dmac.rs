@@ -201,7 +201,10 @@ mod tests {
     #[test]
     fn a_start_stored_at_any_point_of_the_snapshot_keeps_its_completion_flag() {
         let mut f = fixture("race");
-        for at in (0..FRAME_WORDS).step_by(7).chain([10, 11, 12, 832, 833, 834]) {
+        for at in (0..FRAME_WORDS)
+            .step_by(7)
+            .chain([10, 11, 12, 832, 833, 834])
+        {
             // The previous run's completion was checked: its flag is cleared by the daemon.
             f.daemon.write32(regs::INTCLR, 1).unwrap();
             for _ in 0..2 {

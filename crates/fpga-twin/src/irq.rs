@@ -280,7 +280,11 @@ fn accept_loop(listener: &EndpointListener, state: &Mutex<State>, stop: &AtomicB
     let mut controls: Vec<EndpointConn> = Vec::new();
     while !stop.load(Ordering::Relaxed) {
         let mut fds = vec![PollFd::new(listener.as_fd(), PollFlags::POLLIN)];
-        fds.extend(controls.iter().map(|c| PollFd::new(c.as_fd(), PollFlags::POLLIN)));
+        fds.extend(
+            controls
+                .iter()
+                .map(|c| PollFd::new(c.as_fd(), PollFlags::POLLIN)),
+        );
         // Wake up regularly to notice `stop`.
         let ready = match poll(&mut fds, PollTimeout::from(100u16)) {
             Ok(n) if n > 0 => fds[0].revents().is_some_and(|r| !r.is_empty()),
@@ -365,11 +369,17 @@ mod tests {
         assert_eq!(dev.lines().len(), 11);
         assert_eq!(dev.line("dma7").unwrap().index, 10);
         assert_eq!(dev.line("frame").unwrap().trigger, Trigger::Level);
-        assert!(dev.line("frame").unwrap().masked, "the table shows the masked line");
+        assert!(
+            dev.line("frame").unwrap().masked,
+            "the table shows the masked line"
+        );
         let names: Vec<&str> = dev.windows().iter().map(|w| w.name.as_str()).collect();
         assert_eq!(names, ["fpga", "dmac", "bram"]);
         assert!(wait_for(|| server.stats().readers == 1));
-        assert!(!server.raise(IrqLine::Frame, false), "masked: nothing delivered");
+        assert!(
+            !server.raise(IrqLine::Frame, false),
+            "masked: nothing delivered"
+        );
         assert!(server.raise(IrqLine::Detections, false));
         let mut next = || {
             dev.next_event(Some(Duration::from_secs(2)))
@@ -386,14 +396,24 @@ mod tests {
         assert!(server.raise(IrqLine::Frame, false));
         assert!(server.raise(IrqLine::Detections, true), "lost on the way");
         server.take_rearms();
-        let a = dev.next_event(Some(Duration::from_secs(2))).unwrap().unwrap();
+        let a = dev
+            .next_event(Some(Duration::from_secs(2)))
+            .unwrap()
+            .unwrap();
         assert_eq!((a.line, a.seqno, a.masked), (0, 2, true));
         dev.enable(1).unwrap();
         assert!(wait_for(|| server.stats().rearms >= 12));
         server.take_rearms();
         assert!(server.raise(IrqLine::Detections, false));
-        let c = dev.next_event(Some(Duration::from_secs(2))).unwrap().unwrap();
-        assert_eq!((c.line, c.seqno, c.lost), (1, 3, 1), "a lost record shows as a gap");
+        let c = dev
+            .next_event(Some(Duration::from_secs(2)))
+            .unwrap()
+            .unwrap();
+        assert_eq!(
+            (c.line, c.seqno, c.lost),
+            (1, 3, 1),
+            "a lost record shows as a gap"
+        );
         assert!(c.overflow, "and the next record says records were lost");
         assert!(c.timestamp_ns >= a.timestamp_ns);
         drop(dev);

@@ -213,7 +213,10 @@ impl Core {
         let dma = self.dma.irq_lines();
         let lines = [
             (IrqLine::Frame, fpga & regmap::irq::FRAME.mask() != 0),
-            (IrqLine::Detections, fpga & regmap::irq::DETECTIONS.mask() != 0),
+            (
+                IrqLine::Detections,
+                fpga & regmap::irq::DETECTIONS.mask() != 0,
+            ),
             (IrqLine::Replay, fpga & regmap::irq::REPLAY.mask() != 0),
         ]
         .into_iter()

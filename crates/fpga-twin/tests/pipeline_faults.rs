@@ -78,7 +78,10 @@ mod tests {
             // overwrite this one, so wait until the twin shows the source cleared.
             let t0 = std::time::Instant::now();
             while self.fpga.irq_status().unwrap().bits() & set.bits() != 0 {
-                assert!(t0.elapsed() < Duration::from_secs(2), "source {name} never cleared");
+                assert!(
+                    t0.elapsed() < Duration::from_secs(2),
+                    "source {name} never cleared"
+                );
                 std::thread::sleep(Duration::from_micros(100));
             }
             self.dev.enable(ev.line).unwrap();

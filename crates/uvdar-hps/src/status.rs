@@ -51,6 +51,23 @@ pub struct RecordingStatus {
     pub dropped: u64,
 }
 
+/// The camera part of the status: the MT9V034 as last read over I²C.
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct CameraStatus {
+    /// The sensor answered on its bus (chip version checked).
+    pub connected: bool,
+    /// The chip version register as read at connection, hex (`0x1324` for the MT9V034).
+    pub chip_id: Option<String>,
+    /// Coarse shutter width in rows (register 0x0B).
+    pub exposure_rows: Option<u16>,
+    /// Automatic exposure control on.
+    pub aec: Option<bool>,
+    /// Read-out flip: `none`, `rows`, `columns` or `both`.
+    pub flip: Option<String>,
+    /// The last I²C or sensor error since start (`null` if none).
+    pub last_i2c_error: Option<String>,
+}
+
 /// The full status report.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Status {
@@ -104,6 +121,17 @@ pub struct Status {
     pub watchdog_pings: u64,
     /// Seconds since the daemon started.
     pub uptime_s: f64,
+    /// Of `dma_faults`: frame copies not complete within `device.dma_timeout_ms` (the
+    /// channel was killed and restarted).
+    #[serde(default)]
+    pub dma_timeouts: u64,
+    /// What is mapped through `/dev/mem`: empty by default; `windows` (registers, frame BRAM,
+    /// DMA-330) with `device.access = "devmem"`, `udmabuf` with `device.udmabuf_access = "mem"`.
+    #[serde(default)]
+    pub dev_mem: Vec<String>,
+    /// The camera.
+    #[serde(default)]
+    pub camera: CameraStatus,
 }
 
 impl Status {
@@ -134,6 +162,34 @@ impl Status {
         let _ = writeln!(s, "missed interrupts:  {}", self.missed_interrupts);
         let _ = writeln!(s, "detection overflow: {}", self.detection_overflows);
         let _ = writeln!(s, "dma faults:         {}", self.dma_faults);
+        let _ = writeln!(s, "dma timeouts:       {}", self.dma_timeouts);
+        if self.dev_mem.is_empty() {
+            let _ = writeln!(s, "/dev/mem:           not used");
+        } else {
+            let _ = writeln!(
+                s,
+                "/dev/mem:           {} (bring-up fallback)",
+                self.dev_mem.join(", ")
+            );
+        }
+        let c = &self.camera;
+        let opt = |v: Option<String>| v.unwrap_or_else(|| "-".to_owned());
+        let _ = writeln!(
+            s,
+            "camera:             {} chip {} exposure {} aec {} flip {}",
+            if c.connected {
+                "connected"
+            } else {
+                "not connected"
+            },
+            opt(c.chip_id.clone()),
+            opt(c.exposure_rows.map(|v| format!("{v} rows"))),
+            opt(c.aec.map(|v| if v { "on" } else { "off" }.to_owned())),
+            opt(c.flip.clone()),
+        );
+        if let Some(e) = &c.last_i2c_error {
+            let _ = writeln!(s, "camera i2c error:   {e}");
+        }
         let _ = writeln!(
             s,
             "markers per frame:  {:.1} (sun points {:.1})",
@@ -214,6 +270,16 @@ mod tests {
             design_id: "0x55564452".into(),
             watchdog_pings: 0,
             uptime_s: 20.0,
+            dma_timeouts: 1,
+            dev_mem: Vec::new(),
+            camera: CameraStatus {
+                connected: true,
+                chip_id: Some("0x1324".into()),
+                exposure_rows: Some(480),
+                aec: Some(false),
+                flip: Some("none".into()),
+                last_i2c_error: None,
+            },
         }
     }
 
@@ -250,5 +316,16 @@ mod tests {
         );
         assert!(text.contains("ids: 0,4,7"), "{text}");
         assert!(text.contains("p50 1.25 ms p99 -"), "{text}");
+        assert!(text.contains("dma timeouts:       1\n"), "{text}");
+        assert!(text.contains("/dev/mem:           not used\n"), "{text}");
+        assert!(
+            text.contains(
+                "camera:             connected chip 0x1324 exposure 480 rows aec off flip none\n"
+            ),
+            "{text}"
+        );
+        let v = serde_json::to_value(sample()).unwrap();
+        assert_eq!(v["camera"]["chip_id"], "0x1324");
+        assert_eq!(v["camera"]["last_i2c_error"], serde_json::Value::Null);
     }
 }

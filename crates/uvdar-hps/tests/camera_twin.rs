@@ -62,6 +62,27 @@ mod tests {
     }
 
     #[test]
+    fn status_reports_the_camera() {
+        let h = Harness::start(Config::default());
+        let c = &h.status()["camera"];
+        assert_eq!(
+            *c,
+            json!({"connected": true, "chip_id": "0x1324", "exposure_rows": 480, "aec": true,
+                   "flip": "none", "last_i2c_error": null})
+        );
+        h.call("camera.exposure", json!({"rows": 700})).unwrap();
+        h.call("camera.flip", json!({"mode": "hv"})).unwrap();
+        // Read again at most once per second.
+        std::thread::sleep(uvdar_hps::daemon::camera::STATUS_REFRESH);
+        let s = h.status();
+        assert_eq!(s["camera"]["exposure_rows"], 700, "{s}");
+        assert_eq!(s["camera"]["flip"], "hv", "{s}");
+        // Existing keys are unchanged beside the new ones.
+        assert_eq!(s["dma_timeouts"], 0);
+        assert_eq!(s["dev_mem"], json!([]), "no /dev/mem by default");
+    }
+
+    #[test]
     fn bad_values_are_refused_and_change_nothing() {
         let h = Harness::start(Config::default());
         h.call("camera.exposure", json!({"rows": 700})).unwrap();
@@ -176,6 +197,15 @@ mod tests {
         };
         let e = call("camera.exposure", json!({"rows": 100})).unwrap_err();
         assert!(e.to_string().contains("0x1313"), "{e}");
+        let st = call("status", Value::Null).unwrap();
+        assert_eq!(st["camera"]["connected"], false, "{st}");
+        assert_eq!(st["camera"]["chip_id"], Value::Null, "{st}");
+        assert!(
+            st["camera"]["last_i2c_error"]
+                .as_str()
+                .is_some_and(|e| e.contains("0x1313")),
+            "{st}"
+        );
         assert_eq!(code(e), ErrorCode::Unavailable);
         assert_eq!(
             env.handle.sensor().sensor().reg(0x0B),

@@ -316,6 +316,31 @@ mod tests {
     }
 
     #[test]
+    fn a_withheld_dma_completion_times_out_and_the_copies_restart() {
+        let h = Harness::start(Config::default());
+        h.run_frames(10);
+        assert_eq!(h.status()["dma_timeouts"], 0);
+        // The channel stops at the end of its program without the completion flag and without
+        // an interrupt: the jam of issue 17. Without a deadline the copies stopped for good.
+        h.twin.handle.faults(|f| f.withhold_dma_completions(1));
+        h.run_frames(5);
+        assert_eq!(h.twin.handle.stats().dma_withheld, 1);
+        // Beyond the 100 ms deadline the poll kills the channel and the next frame copies.
+        std::thread::sleep(std::time::Duration::from_millis(250));
+        h.run_frames(20);
+        let s = h.status();
+        assert_eq!(s["dma_timeouts"], 1, "{s}");
+        assert!(s["dma_faults"].as_u64().unwrap() >= 1, "{s}");
+        assert_eq!(s["state"], "running", "frames are stored again: {s}");
+        let dma0 = s["interrupts"]["dma0"].as_u64().unwrap();
+        h.run_frames(10);
+        assert!(
+            h.status()["interrupts"]["dma0"].as_u64().unwrap() > dma0,
+            "the copies go on"
+        );
+    }
+
+    #[test]
     fn detection_overflow_and_lost_records_are_reported() {
         let h = Harness::start(Config::default());
         h.run_frames(5);

@@ -66,11 +66,17 @@ fn the_window_table_follows_and_a_re_arm_reaches_the_endpoint() {
         assert_eq!(got, [(uvdar_irq::abi::CONTROL_ENABLE, 2)]);
     });
     let w = &dev.windows()[0];
-    assert_eq!((w.name.as_str(), w.phys, w.size), ("fpga", 0xFF20_0000, 0x20_0000));
+    assert_eq!(
+        (w.name.as_str(), w.phys, w.size),
+        ("fpga", 0xFF20_0000, 0x20_0000)
+    );
     // Only the level line ("replay") is re-armed.
     dev.rearm_masked().unwrap();
     h.join().unwrap();
-    assert!(dev.disable(0).is_err(), "disable stays unsupported on the socket");
+    assert!(
+        dev.disable(0).is_err(),
+        "disable stays unsupported on the socket"
+    );
     std::fs::remove_file(path).unwrap();
 }
 
@@ -138,7 +144,7 @@ fn packets_that_are_not_one_record_are_reported() {
     for (name, len) in [("short", 23usize), ("long", 25)] {
         let (mut dev, h, path) = serve(name, move |c| {
             c.send_line_table(LINES).unwrap();
-        c.send_window_table(WINDOWS).unwrap();
+            c.send_window_table(WINDOWS).unwrap();
             c.send_packet(&vec![0u8; len]).unwrap();
         });
         let err = dev.next_event(T).unwrap_err();

@@ -204,7 +204,14 @@ mod tests {
         let code = frame_copy(0xBFFF_0000, 0x3000_0000, &CopyOptions::default()).unwrap();
         let e = verify_program(&code, 0x3100_0000, &Config::cyclone_v(), BRAM, slot).unwrap_err();
         assert!(
-            matches!(e, ProgramError::OutOfRange { kind: "reads", addr: 0xBFFF_0000, .. }),
+            matches!(
+                e,
+                ProgramError::OutOfRange {
+                    kind: "reads",
+                    addr: 0xBFFF_0000,
+                    ..
+                }
+            ),
             "{e}"
         );
     }

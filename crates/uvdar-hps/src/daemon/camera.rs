@@ -7,8 +7,14 @@
 //! validated before the bus is touched: a refused request changes nothing. Transfers are a few
 //! bytes at 100–400 kHz (well under a millisecond on the board; the twin's socket times out
 //! after 1 s), so they run on the event loop.
+//!
+//! `status` reports the camera ([`CameraLink::status`]): chip id, exposure, AEC and flip as
+//! last read, and the last I²C error. The registers are read again at most once per second
+//! ([`STATUS_REFRESH`]), so a client polling `status` cannot keep the bus (or the event loop)
+//! busy.
 
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use serde::Deserialize;
 use serde_json::{json, Value};
@@ -18,6 +24,10 @@ use super::Daemon;
 use crate::camera::mt9v034::{check_exposure, CameraError, CHIP_VERSION};
 use crate::camera::{open_bus, Flip, Mt9v034};
 use crate::control::protocol::{args, ControlError};
+use crate::status::CameraStatus;
+
+/// How often `status` reads the sensor's registers again.
+pub const STATUS_REFRESH: Duration = Duration::from_secs(1);
 
 /// The camera as the daemon holds it: the sensor when it answered, else why not.
 #[derive(Debug)]
@@ -26,6 +36,11 @@ pub struct CameraLink {
     addr: u8,
     sensor: Option<Mt9v034>,
     why: String,
+    /// The chip version read when the sensor was last connected.
+    chip: Option<u16>,
+    /// What `status` reports, and when it was read.
+    shown: CameraStatus,
+    read_at: Option<Instant>,
 }
 
 impl CameraLink {
@@ -36,6 +51,9 @@ impl CameraLink {
             addr: 0,
             sensor: None,
             why: why.into(),
+            chip: None,
+            shown: CameraStatus::default(),
+            read_at: None,
         }
     }
 
@@ -46,6 +64,9 @@ impl CameraLink {
             addr,
             sensor: None,
             why: String::new(),
+            chip: None,
+            shown: CameraStatus::default(),
+            read_at: None,
         };
         let r = link.connect();
         (link, r)
@@ -56,15 +77,17 @@ impl CameraLink {
             .map_err(CameraError::from)
             .and_then(|bus| {
                 let mut s = Mt9v034::new(bus, self.addr);
-                s.check_chip().map(|_| s)
+                s.check_chip().map(|chip| (s, chip))
             });
         match r {
-            Ok(s) => {
+            Ok((s, chip)) => {
                 self.sensor = Some(s);
+                self.chip = Some(chip);
                 Ok(())
             }
             Err(e) => {
                 self.why = e.to_string();
+                self.shown.last_i2c_error = Some(self.why.clone());
                 Err(e)
             }
         }
@@ -90,6 +113,7 @@ impl CameraLink {
         r.map_err(|e| {
             if matches!(e, CameraError::Bus(_)) {
                 self.why = e.to_string();
+                self.shown.last_i2c_error = Some(self.why.clone());
                 self.sensor = None;
             }
             match e {
@@ -99,6 +123,35 @@ impl CameraLink {
                 _ => ControlError::failed(e.to_string()),
             }
         })
+    }
+
+    /// The camera part of `status`, read again if the last read is older than
+    /// [`STATUS_REFRESH`] (reconnecting like a `camera.*` request would).
+    pub fn status(&mut self, now: Instant) -> CameraStatus {
+        let due = self
+            .read_at
+            .is_none_or(|t| now.duration_since(t) >= STATUS_REFRESH);
+        if due && !(self.sensor.is_none() && self.path.as_os_str().is_empty()) {
+            self.read_at = Some(now);
+            let read = self.with(|s| Ok((s.exposure()?, s.aec()?, s.flip()?.name())));
+            match read {
+                Ok((exposure, aec, flip)) => {
+                    self.shown.exposure_rows = Some(exposure);
+                    self.shown.aec = Some(aec);
+                    self.shown.flip = Some(flip.to_owned());
+                }
+                Err(e) => {
+                    // `with` recorded bus errors; a refused reconnection says why here.
+                    self.shown.last_i2c_error = Some(e.to_string());
+                }
+            }
+        }
+        let connected = self.sensor.is_some();
+        CameraStatus {
+            connected,
+            chip_id: self.chip.filter(|_| connected).map(|c| format!("{c:#06x}")),
+            ..self.shown.clone()
+        }
     }
 
     /// The settings the commands report.

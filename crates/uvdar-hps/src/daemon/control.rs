@@ -278,6 +278,9 @@ impl<B: Backend> Daemon<B> {
             design_id: format!("{:#010x}", self.backend.design_id()),
             watchdog_pings: self.notifier.pings(),
             uptime_s: now.duration_since(self.started).as_secs_f64(),
+            dma_timeouts: self.backend.dma_timeouts(),
+            dev_mem: self.backend.dev_mem(),
+            camera: self.camera.status(now),
         }
     }
 }

@@ -337,10 +337,10 @@ impl FrameDma {
             Ok(None) => {
                 self.busy = None;
                 self.timeouts += 1;
-                let state = self
-                    .driver
-                    .status(self.channel)
-                    .map_or_else(|e| e.to_string(), |s| format!("{:?} at pc {:#010x}", s.state, s.pc));
+                let state = self.driver.status(self.channel).map_or_else(
+                    |e| e.to_string(),
+                    |s| format!("{:?} at pc {:#010x}", s.state, s.pc),
+                );
                 let msg = format!(
                     "frame copy not complete after {} ms (channel {state})",
                     job.since.elapsed().as_millis()

@@ -77,6 +77,10 @@ pub struct HwBackend {
     dma_line: Option<u32>,
     /// What goes through `/dev/mem` (empty by default), for `status`.
     dev_mem: Vec<String>,
+    /// Last frame, detection frame and replay frame serviced: a level line that fires again
+    /// for the same one (its clear had not reached the FPGA when it was re-armed: a posted
+    /// write on the board, a W1C store the twin had not polled yet) is not serviced twice.
+    last: [Option<u32>; 3],
 }
 
 fn open_err(path: &Path, e: impl std::fmt::Display) -> BackendError {
@@ -138,7 +142,9 @@ impl HwBackend {
             }
         };
         if matches!(paths.udmabuf, UdmabufMap::DevMem(_)) {
-            tracing::warn!("device.udmabuf_access = \"mem\": the u-dma-buf is mapped through /dev/mem");
+            tracing::warn!(
+                "device.udmabuf_access = \"mem\": the u-dma-buf is mapped through /dev/mem"
+            );
             dev_mem.push("udmabuf".to_owned());
         }
         let regs = mapper.map("the FPGA registers", map::REGS_PHYS, regmap::REGS_SIZE)?;
@@ -209,6 +215,7 @@ impl HwBackend {
             dma,
             dma_line,
             dev_mem,
+            last: [None; 3],
         };
         hw.start()?;
         // Sources are cleared and the pipeline runs: re-arm what a previous daemon left masked.
@@ -259,23 +266,29 @@ impl HwBackend {
         self.names.get(line as usize).map_or("?", String::as_str)
     }
 
-    fn on_frame(&mut self, out: &mut Vec<HwEvent>) -> Result<(), BackendError> {
+    /// Service the frame line; `Ok(false)` for a re-fire of the frame already serviced.
+    fn on_frame(&mut self, out: &mut Vec<HwEvent>) -> Result<bool, BackendError> {
         let frame = self.fpga.bram_frame().map_err(bus)?;
         self.fpga.ack_irq(IrqSet::FRAME).map_err(bus)?;
+        if self.last[0].replace(frame) == Some(frame) {
+            return Ok(false);
+        }
         let slot = self.next_slot;
         if let Some(d) = self.dma.as_mut() {
             match d.start(&self.buf, frame, slot, self.layout.slot_offset(slot)) {
                 Ok(true) => self.next_slot = (slot + 1) % self.layout.slots(),
                 Ok(false) => out.push(HwEvent::FrameSkipped { frame }),
                 Err(e) => {
+                    // The next frame goes to the next slot: a refused slot must not stop
+                    // the copies into the others.
+                    self.next_slot = (slot + 1) % self.layout.slots();
+                    tracing::warn!(slot, error = %chain(&e), "frame copy not started");
                     d.stop();
-                    out.push(HwEvent::DmaFault {
-                        message: chain(&e),
-                    });
+                    out.push(HwEvent::DmaFault { message: chain(&e) });
                     out.push(HwEvent::FrameSkipped { frame });
                 }
             }
-            return Ok(());
+            return Ok(true);
         }
         // CPU copy from the BRAM window (without a DMAC): ~7 ms per frame at the measured
         // 51 MB/s of the H2F bridge under Linux (platform.md §G.2).
@@ -286,7 +299,7 @@ impl HwBackend {
             .map_err(|e| BackendError::Bus(e.to_string()))?;
         self.buf.write(self.layout.slot_offset(slot), &px)?;
         out.push(HwEvent::Frame { frame, slot });
-        Ok(())
+        Ok(true)
     }
 
     fn on_dma(&mut self, out: &mut Vec<HwEvent>) {
@@ -326,9 +339,13 @@ impl HwBackend {
         }
     }
 
-    fn on_detections(&mut self, ts: u64, out: &mut Vec<HwEvent>) -> Result<(), BackendError> {
+    /// Service the detections line; `Ok(false)` for a re-fire of the slot already serviced.
+    fn on_detections(&mut self, ts: u64, out: &mut Vec<HwEvent>) -> Result<bool, BackendError> {
         let (last, frame) = self.fpga.det_last().map_err(bus)?;
         self.fpga.ack_irq(IrqSet::DETECTIONS).map_err(bus)?;
+        if self.last[1].replace(frame) == Some(frame) {
+            return Ok(false);
+        }
         let count = usize::from(last.count).min(usize::from(Layout::DET_SLOT_WORDS) - 1);
         let slot = usize::from(last.slot) % usize::from(Layout::DET_SLOTS);
         self.words.resize(count, 0);
@@ -347,7 +364,7 @@ impl HwBackend {
             words: std::mem::take(&mut self.words),
             truncated: last.truncated,
         }));
-        Ok(())
+        Ok(true)
     }
 }
 
@@ -393,26 +410,33 @@ impl Backend for HwBackend {
                         count: u64::from(ev.lost),
                     });
                 }
-                out.push(HwEvent::Interrupt { line: name });
+                let at = out.len();
                 let served = if ev.line == self.lines[0] {
                     self.on_frame(out)
                 } else if ev.line == self.lines[1] {
                     self.on_detections(ev.timestamp_ns, out)
                 } else if Some(ev.line) == self.dma_line {
                     self.on_dma(out);
-                    Ok(())
+                    Ok(true)
                 } else if ev.line == self.lines[2] {
                     self.fpga
                         .replay_done()
                         .and_then(|frame| {
                             self.fpga.ack_irq(IrqSet::REPLAY)?;
-                            out.push(HwEvent::ReplayConsumed { frame });
-                            Ok(())
+                            let new = self.last[2].replace(frame) != Some(frame);
+                            if new {
+                                out.push(HwEvent::ReplayConsumed { frame });
+                            }
+                            Ok(new)
                         })
                         .map_err(bus)
                 } else {
-                    Ok(())
+                    Ok(true)
                 };
+                // A re-fire for what was already serviced is not counted as an interrupt.
+                if !matches!(served, Ok(false)) {
+                    out.insert(at, HwEvent::Interrupt { line: name });
+                }
                 // Re-arm whether or not servicing succeeded: an error must not leave the level
                 // line masked for good (a source still asserted fires again at once).
                 if ev.masked {
@@ -472,6 +496,8 @@ impl Backend for HwBackend {
     }
 
     fn set_replay(&mut self, replay: bool) -> Result<(), BackendError> {
+        // A new replay session numbers its frames afresh.
+        self.last[2] = None;
         self.source = if replay {
             VideoSource::Replay
         } else {

@@ -63,7 +63,9 @@ impl DevicePaths {
             udmabuf_attrs: root.join("udmabuf0"),
             i2c: root.join("i2c-1.sock"),
             twin: true,
-            dma_timeout: Duration::from_millis(crate::config::DeviceConfig::default().dma_timeout_ms),
+            dma_timeout: Duration::from_millis(
+                crate::config::DeviceConfig::default().dma_timeout_ms,
+            ),
         }
     }
 

@@ -60,7 +60,12 @@ impl PhysMapper {
     }
 
     /// Map `len` bytes at physical `phys` (uncached), for `what` (named in errors).
-    pub fn map(&self, what: &'static str, phys: u64, len: usize) -> Result<MmioRegion, BackendError> {
+    pub fn map(
+        &self,
+        what: &'static str,
+        phys: u64,
+        len: usize,
+    ) -> Result<MmioRegion, BackendError> {
         let (path, offset) = match self {
             PhysMapper::DevMem(path) => (path, phys),
             PhysMapper::Windows { path, windows } => {
@@ -129,6 +134,9 @@ mod tests {
             Err(BackendError::Open { .. })
         ));
         assert_eq!(m.access_name(), "kmod");
-        assert_eq!(PhysMapper::DevMem("/dev/mem".into()).access_name(), "devmem");
+        assert_eq!(
+            PhysMapper::DevMem("/dev/mem".into()).access_name(),
+            "devmem"
+        );
     }
 }
