@@ -496,6 +496,16 @@ mod tests {
         assert!(e.to_string().contains("tracker.pitch_steps"), "{e}");
         let e = parse("[pipeline]\nring_slots = 1\n").unwrap_err();
         assert!(e.to_string().contains("pipeline.ring_slots"), "{e}");
+        for bad in [0, 33, 2001, u64::MAX] {
+            let e = parse(&format!("[device]\ndma_timeout_ms = {bad}\n")).unwrap_err();
+            assert!(e.to_string().contains("device.dma_timeout_ms"), "{e}");
+        }
+        let c = parse("[device]\ndma_timeout_ms = 34\naccess = \"devmem\"\n").unwrap();
+        assert_eq!(
+            (c.device.dma_timeout_ms, c.device.access),
+            (34, MemAccess::Devmem)
+        );
+        assert!(parse("[device]\naccess = \"mem\"\n").is_err());
     }
 
     #[test]
