@@ -10,7 +10,7 @@ use std::collections::BTreeMap;
 
 use uvdar_record::EmitterRecord;
 
-use crate::daemon::tracker::Blinker;
+use ht4d::Track;
 
 /// Position tolerance, px.
 pub const TOLERANCE_PX: f64 = 3.0;
@@ -32,25 +32,30 @@ pub struct Score {
     pub per_id: BTreeMap<i32, (u64, u64)>,
 }
 
-fn near(b: &Blinker, l: &EmitterRecord) -> bool {
+/// The track's id as the twin numbers its LEDs (`None`: unmatched).
+fn id(b: &Track) -> Option<i32> {
+    b.id.and_then(|i| i32::try_from(i).ok())
+}
+
+fn near(b: &Track, l: &EmitterRecord) -> bool {
     (f64::from(b.x) - l.x).abs() <= TOLERANCE_PX && (f64::from(b.y) - l.y).abs() <= TOLERANCE_PX
 }
 
 impl Score {
     /// Judge one frame.
-    pub fn add(&mut self, blinkers: &[Blinker], truth: &[EmitterRecord]) {
+    pub fn add(&mut self, blinkers: &[Track], truth: &[EmitterRecord]) {
         self.frames += 1;
         for l in truth.iter().filter(|l| l.visible) {
-            let hit = blinkers.iter().any(|b| b.id == l.id && near(b, l));
+            let hit = blinkers.iter().any(|b| id(b) == Some(l.id) && near(b, l));
             self.lit += 1;
             self.found += u64::from(hit);
             let e = self.per_id.entry(l.id).or_default();
             e.0 += u64::from(hit);
             e.1 += 1;
         }
-        for b in blinkers.iter().filter(|b| b.id >= 0) {
+        for (b, bid) in blinkers.iter().filter_map(|b| Some((b, id(b)?))) {
             self.claimed += 1;
-            self.correct += u64::from(truth.iter().any(|l| l.id == b.id && near(b, l)));
+            self.correct += u64::from(truth.iter().any(|l| l.id == bid && near(b, l)));
         }
     }
 
@@ -77,16 +82,8 @@ fn ratio(a: u64, b: u64) -> f64 {
 mod tests {
     use super::*;
 
-    fn blinker(x: i32, y: i32, id: i32) -> Blinker {
-        Blinker {
-            x,
-            y,
-            id,
-            visible: true,
-            signal: String::new(),
-            yaw: None,
-            pitch: None,
-        }
+    fn blinker(x: i32, y: i32, id: i32) -> Track {
+        crate::daemon::tracker::tests::track(x, y, usize::try_from(id).ok())
     }
 
     #[test]

@@ -5,10 +5,11 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::Sender;
+use std::sync::Arc;
 
 use crate::config::Config;
+use crate::daemon::frame::ProcessedFrame;
 use crate::daemon::ht4d_engine::Ht4dEngine;
-use crate::daemon::pipeline::Processed;
 use crate::daemon::{Daemon, Options};
 use crate::error::CliError;
 use crate::hw::{DevicePaths, HwBackend};
@@ -52,7 +53,7 @@ pub struct Setup {
     /// Handle signals.
     pub signals: bool,
     /// Receives processed frames.
-    pub observer: Option<Sender<Processed>>,
+    pub observer: Option<Sender<Arc<ProcessedFrame>>>,
 }
 
 fn sequences_for(config: &Config, twin_fallback: bool) -> Result<String, CliError> {
@@ -114,7 +115,7 @@ pub fn prepare(setup: Setup, target: Target) -> Result<Prepared, CliError> {
     };
     let camera = open_camera(&paths.i2c, &opts.config.camera)?;
     let mut daemon = Daemon::new(backend, Box::new(engine), opts)
-        .map_err(|e| CliError::failure(e.to_string()))?;
+        .map_err(|e| CliError::failure(crate::error::chain(&e)))?;
     daemon.attach_camera(camera);
     Ok(Prepared {
         daemon,

@@ -8,6 +8,7 @@ use std::fmt::Write as _;
 
 use serde::{Deserialize, Serialize};
 
+use crate::daemon::sink::SinkReport;
 use crate::thresholds::Thresholds;
 
 /// Life-cycle state of the pipeline.
@@ -96,6 +97,26 @@ pub struct Status {
     pub latency_p99_ms: Option<f64>,
     /// Recording.
     pub recording: RecordingStatus,
+    /// Frames whose image reached a ring slot.
+    #[serde(default)]
+    pub images_stored: u64,
+    /// Frames whose image was not stored, by cause (`dma_busy`, `dma_fault`, `late`,
+    /// `replay`); each such frame is counted once.
+    #[serde(default)]
+    pub images_missed: BTreeMap<String, u64>,
+    /// Detection records of a frame already processed (they queue up while the daemon is
+    /// stopped and read the newest slot): neither frames nor losses.
+    #[serde(default)]
+    pub stale_records: u64,
+    /// Every output of the pipeline by name: frames offered and dropped (its queue was full).
+    #[serde(default)]
+    pub sinks: BTreeMap<String, SinkReport>,
+    /// The ROS 1 publisher's own report, when it runs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ros: Option<serde_json::Value>,
+    /// The live view server's own report, when it runs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub live: Option<serde_json::Value>,
     /// Thresholds in effect.
     pub thresholds: Thresholds,
     /// The FPGA design id register, hex.
@@ -134,6 +155,23 @@ impl Status {
         let _ = writeln!(s, "missed interrupts:  {}", self.missed_interrupts);
         let _ = writeln!(s, "detection overflow: {}", self.detection_overflows);
         let _ = writeln!(s, "dma faults:         {}", self.dma_faults);
+        let missed: Vec<String> = self
+            .images_missed
+            .iter()
+            .map(|(cause, n)| format!("{cause}={n}"))
+            .collect();
+        let _ = writeln!(
+            s,
+            "images:             {} stored, not stored: {}",
+            self.images_stored,
+            missed.join(" ")
+        );
+        let sinks: Vec<String> = self
+            .sinks
+            .iter()
+            .map(|(name, r)| format!("{name}={}/{}", r.offered - r.dropped, r.offered))
+            .collect();
+        let _ = writeln!(s, "sinks (taken/offered): {}", sinks.join(" "));
         let _ = writeln!(
             s,
             "markers per frame:  {:.1} (sun points {:.1})",
@@ -210,6 +248,19 @@ mod tests {
                 state: "off".into(),
                 ..Default::default()
             },
+            images_stored: 1190,
+            images_missed: [("dma_busy".to_owned(), 10)].into(),
+            stale_records: 0,
+            sinks: [(
+                "recording".to_owned(),
+                SinkReport {
+                    offered: 1200,
+                    dropped: 3,
+                },
+            )]
+            .into(),
+            ros: None,
+            live: None,
             thresholds: Thresholds::default(),
             design_id: "0x55564452".into(),
             watchdog_pings: 0,

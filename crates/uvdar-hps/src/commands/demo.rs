@@ -3,11 +3,11 @@
 //! a summary with the blinker id recall and precision against the twin's ground truth.
 
 use std::path::PathBuf;
-use std::sync::mpsc;
+use std::sync::{mpsc, Arc};
 use std::time::{Duration, Instant};
 
 use crate::config::Config;
-use crate::daemon::pipeline::Processed;
+use crate::daemon::frame::ProcessedFrame;
 use crate::demo_score::Score;
 use crate::error::{CliError, CliResult};
 use crate::runner::{self, Setup, Target};
@@ -56,7 +56,7 @@ pub fn run(args: DemoArgs) -> CliResult {
     let mut config = Config::default();
     config.recording.autostart = true;
     config.recording.directory = std::path::absolute(&args.out).unwrap_or(args.out.clone());
-    let (tx, rx) = mpsc::channel::<Processed>();
+    let (tx, rx) = mpsc::channel::<Arc<ProcessedFrame>>();
     let setup = Setup {
         config,
         config_path: None,
@@ -81,12 +81,13 @@ pub fn run(args: DemoArgs) -> CliResult {
     let started = Instant::now();
     let mut score = Score::default();
     let mut seen = 0u32;
-    let judge = |p: Processed, score: &mut Score| {
-        if !p.computed || p.detections.frame < WARMUP_FRAMES {
+    let judge = |p: Arc<ProcessedFrame>, score: &mut Score| {
+        let Some(result) = &p.result else { return };
+        if p.frame() < WARMUP_FRAMES {
             return;
         }
-        if let Some(truth) = twin.truth(p.detections.frame) {
-            score.add(&p.blinkers, &truth);
+        if let Some(truth) = twin.truth(p.frame()) {
+            score.add(&result.blinkers, &truth);
         }
     };
     let mut failure = None;
@@ -114,7 +115,7 @@ pub fn run(args: DemoArgs) -> CliResult {
     let summary = daemon
         .join()
         .map_err(|_| CliError::failure("the daemon thread panicked"))?
-        .map_err(|e| CliError::failure(e.to_string()))?;
+        .map_err(|e| CliError::failure(crate::error::chain(&e)))?;
     while let Ok(p) = rx.try_recv() {
         judge(p, &mut score);
     }
@@ -170,6 +171,16 @@ fn print_summary(
         println!(
             "daemon:            {} frames, {} dropped, {} missed interrupts, {:.1} markers/frame",
             s.frames, s.dropped_frames, s.missed_interrupts, s.markers_per_frame
+        );
+        let missed: Vec<String> = s
+            .images_missed
+            .iter()
+            .map(|(cause, n)| format!("{cause} {n}"))
+            .collect();
+        println!(
+            "images:            {} stored; not stored: {}",
+            s.images_stored,
+            missed.join(", ")
         );
         println!(
             "ht4d:              p50 {} p99 {}",

@@ -81,7 +81,7 @@ pub fn run(args: RunArgs) -> CliResult {
     let summary = prepared
         .daemon
         .run()
-        .map_err(|e| CliError::failure(e.to_string()))?;
+        .map_err(|e| CliError::failure(crate::error::chain(&e)))?;
     tracing::info!(
         frames = summary.frames,
         dropped = summary.dropped,

@@ -8,6 +8,7 @@ use std::time::Duration;
 
 use mio::{Registry, Token};
 
+pub use super::frame::{DetectionFrame, HwFrame, SlotLease};
 use crate::thresholds::Thresholds;
 
 /// Errors of the backend.
@@ -71,20 +72,11 @@ pub enum BackendError {
     Unsupported(String),
 }
 
-/// Detection words of one frame, as read from the DDR slot.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct DetectionFrame {
-    /// The FPGA's frame number (frames it processed).
-    pub frame: u32,
-    /// Camera frames since start, including those the FPGA dropped: the tracker's clock
-    /// (an LED's blink advances with every camera frame, processed or not).
-    pub camera_frame: u32,
-    /// CLOCK_MONOTONIC time of the detections-ready interrupt, ns.
-    pub irq_ns: u64,
-    /// The raw detection words (terminator excluded).
-    pub words: Vec<u32>,
-    /// The FPGA had to cut the list short.
-    pub truncated: bool,
+/// Reads a stored image out of its ring slot.
+pub trait ImageSource {
+    /// Copy the pixels (752×480 mono8) of `lease` into `into`; false when the slot no longer
+    /// holds that frame or cannot be read.
+    fn read_image(&self, lease: SlotLease, into: &mut [u8]) -> bool;
 }
 
 /// What happened on the FPGA, in the order it happened.
@@ -102,20 +94,8 @@ pub enum HwEvent {
         /// How many.
         count: u64,
     },
-    /// A camera frame has been copied into ring slot `slot` and is readable.
-    Frame {
-        /// The FPGA's frame number.
-        frame: u32,
-        /// Ring slot.
-        slot: usize,
-    },
-    /// A camera frame could not be copied (DMA still busy with the previous one).
-    FrameSkipped {
-        /// The FPGA's frame number.
-        frame: u32,
-    },
-    /// Detections of a frame.
-    Detections(DetectionFrame),
+    /// A frame: its detections joined with its stored image (or why there is none).
+    Frame(HwFrame),
     /// The replay frame in BRAM has been consumed; the next may be submitted.
     ReplayConsumed {
         /// Its number.
@@ -129,7 +109,7 @@ pub enum HwEvent {
 }
 
 /// The FPGA as the event loop sees it.
-pub trait Backend {
+pub trait Backend: ImageSource {
     /// `hw` or `twin` (for the status report).
     fn kind(&self) -> &'static str;
 
@@ -152,9 +132,6 @@ pub trait Backend {
 
     /// The thresholds the FPGA holds.
     fn thresholds(&self) -> Result<Thresholds, BackendError>;
-
-    /// A copy of the pixels of ring slot `slot` (752×480 mono8).
-    fn frame(&self, slot: usize) -> Option<Vec<u8>>;
 
     /// Frames the FPGA itself dropped since start.
     fn fpga_dropped(&self) -> u64;

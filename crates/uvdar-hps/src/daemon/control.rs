@@ -11,12 +11,13 @@ use serde::Deserialize;
 use serde_json::{json, Value};
 
 use super::backend::Backend;
+use super::frame::ImageMiss;
 use super::grab::{Grab, GrabOutput};
 use super::play::Player;
-use super::recording::SessionInfo;
-use super::Daemon;
+use super::recording::{self, Recording, SessionInfo};
+use super::{grab, Daemon};
 use crate::control::protocol::{args, ControlError, ErrorCode, PROTOCOL_VERSION};
-use crate::control::server::Incoming;
+use crate::control::server::{ClientId, Incoming};
 use crate::status::Status;
 
 /// Arguments of `threshold.set` (wide integers so that out-of-range values get our message).
@@ -70,12 +71,9 @@ impl<B: Backend> Daemon<B> {
             "threshold.set" => self.cmd_threshold_set(r.args),
             "record.start" => self.cmd_record_start(r.args),
             "record.stop" => self.cmd_record_stop(),
-            "grab" => match self.cmd_grab(r.args, now) {
+            "grab" => match self.cmd_grab(r.args, r.client, r.id, now) {
                 Ok(()) => {
-                    let g = self.grab.as_mut().map(|g| g.set_requester(r.client, r.id));
-                    if g.is_some() {
-                        self.server.defer(r.client);
-                    }
+                    self.server.defer(r.client);
                     return;
                 }
                 Err(e) => Err(e),
@@ -127,11 +125,18 @@ impl<B: Backend> Daemon<B> {
         Ok(json!({ "file": file.display().to_string() }))
     }
 
+    fn recording(&mut self) -> &mut Recording {
+        self.pipeline
+            .sinks()
+            .get_mut::<Recording>(recording::NAME)
+            .expect("the recording sink is added at start and never removed")
+    }
+
     fn cmd_record_stop(&mut self) -> Result<Value, ControlError> {
-        if !self.recording.is_active() {
+        if !self.recording().is_active() {
             return Err(ControlError::unavailable("not recording"));
         }
-        let files = self.recording.stop().map_err(ControlError::failed)?;
+        let files = self.recording().stop().map_err(ControlError::failed)?;
         let files: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
         Ok(json!({ "files": files }))
     }
@@ -144,13 +149,19 @@ impl<B: Backend> Daemon<B> {
             scene_seed: self.opts.scene_seed,
         };
         let rec = self.opts.config.recording.clone();
-        self.recording
-            .start(dir, &rec, self.opts.config.pipeline.recorder_queue, &info)
+        let queue = self.opts.config.pipeline.recorder_queue;
+        self.recording().start(dir, &rec, queue, &info)
     }
 
-    fn cmd_grab(&mut self, a: Value, now: Instant) -> Result<(), ControlError> {
+    fn cmd_grab(
+        &mut self,
+        a: Value,
+        client: ClientId,
+        id: Option<u64>,
+        now: Instant,
+    ) -> Result<(), ControlError> {
         let a: GrabArgs = args("grab", a)?;
-        if self.grab.is_some() {
+        if self.pipeline.sinks().contains(grab::NAME) {
             return Err(ControlError::unavailable("a grab is already running"));
         }
         let output = match (a.out, a.png) {
@@ -180,7 +191,7 @@ impl<B: Backend> Daemon<B> {
                 ))
             }
         };
-        let g = Grab::start(
+        let mut g = Grab::start(
             output,
             frames,
             seconds,
@@ -189,12 +200,15 @@ impl<B: Backend> Daemon<B> {
             self.waker.clone(),
         )
         .map_err(ControlError::invalid)?;
-        self.grab = Some(g);
+        g.set_requester(client, id);
+        if self.pipeline.add_sink(Box::new(g)).is_err() {
+            return Err(ControlError::unavailable("a grab is already running"));
+        }
         Ok(())
     }
 
     pub(super) fn finish_grab(&mut self) {
-        if let Some(g) = self.grab.take() {
+        if let Some(g) = self.pipeline.sinks().take::<Grab>(grab::NAME) {
             g.finish();
         }
     }
@@ -246,12 +260,14 @@ impl<B: Backend> Daemon<B> {
             .pipeline
             .blinkers
             .iter()
-            .map(|b| b.id)
-            .filter(|&i| i >= 0)
+            .filter_map(|b| b.id.and_then(|i| i32::try_from(i).ok()))
             .collect();
         ids.sort_unstable();
         ids.dedup();
         let c = self.pipeline.counters.clone();
+        let recording = self.recording().status();
+        let sinks = self.pipeline.sinks().reports();
+        let mut details = self.pipeline.sinks().details();
         Status {
             state,
             reason,
@@ -273,7 +289,21 @@ impl<B: Backend> Daemon<B> {
             ht4d_p99_ms: h99,
             latency_p50_ms: l50,
             latency_p99_ms: l99,
-            recording: self.recording.status(),
+            recording,
+            images_stored: c.images,
+            images_missed: ImageMiss::ALL
+                .iter()
+                .map(|m| {
+                    (
+                        m.name().to_owned(),
+                        c.images_missed.get(m).copied().unwrap_or(0),
+                    )
+                })
+                .collect(),
+            stale_records: c.stale_records,
+            sinks,
+            ros: details.remove("ros"),
+            live: details.remove("live"),
             thresholds: self.thresholds,
             design_id: format!("{:#010x}", self.backend.design_id()),
             watchdog_pings: self.notifier.pings(),

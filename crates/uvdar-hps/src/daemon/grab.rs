@@ -1,9 +1,10 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! `grab`: copy camera frames from the ring to an MCAP file or a PNG folder.
 //!
-//! Encoding a PNG or writing a file takes milliseconds, so the loop only copies the pixels into
-//! a small bounded queue; a helper thread writes them and answers the client through the
-//! daemon's completion channel. Frames the writer cannot keep up with are skipped and counted.
+//! A grab is a sink (`grab`) of the pipeline: it asks for every frame's image while it runs and
+//! hands the shared image to a small bounded queue; a helper thread encodes and writes them
+//! (milliseconds each) and answers the client through the daemon's completion channel. Frames
+//! the writer cannot keep up with are skipped and counted.
 
 use std::fs::File;
 use std::io::BufWriter;
@@ -14,8 +15,13 @@ use std::time::{Duration, Instant};
 
 use mio::Waker;
 use serde_json::json;
-use uvdar_record::{FrameRecord, Image, RecordingMetadata, RecordingWriter, WriterSettings};
+use uvdar_record::{
+    FrameRecord, Image, RecordingMetadata, RecordingWriter, WriterSettings, FRAME_HEIGHT,
+    FRAME_WIDTH,
+};
 
+use super::frame::{FrameDetections, ProcessedFrame};
+use super::sink::{Delivery, Sink};
 use super::Completion;
 use crate::control::protocol::ControlError;
 use crate::control::server::ClientId;
@@ -31,10 +37,16 @@ pub enum GrabOutput {
 
 type Requester = Arc<Mutex<Option<(ClientId, Option<u64>)>>>;
 
+/// The grab sink's name.
+pub const NAME: &str = "grab";
+
+/// One grabbed image: FPGA frame number, wall-clock time, pixels.
+type Grabbed = (u32, u64, Arc<Image>);
+
 /// A running grab.
 #[derive(Debug)]
 pub struct Grab {
-    tx: Option<SyncSender<(u32, Vec<u8>)>>,
+    tx: Option<SyncSender<Grabbed>>,
     wanted: u64,
     offered: u64,
     skipped: Arc<Mutex<u64>>,
@@ -66,7 +78,7 @@ impl Grab {
                 file.clone()
             }
         };
-        let (tx, rx) = mpsc::sync_channel::<(u32, Vec<u8>)>(8);
+        let (tx, rx) = mpsc::sync_channel::<Grabbed>(8);
         let requester: Requester = Arc::new(Mutex::new(None));
         let skipped = Arc::new(Mutex::new(0u64));
         let (req2, skipped2) = (requester.clone(), skipped.clone());
@@ -102,17 +114,8 @@ impl Grab {
         *self.requester.lock().unwrap_or_else(|e| e.into_inner()) = Some((client, id));
     }
 
-    /// Offer a frame that just reached the ring.
-    pub fn offer(&mut self, frame: u32, pixels: &[u8]) {
-        if self.offered >= self.wanted || self.until.is_some_and(|u| Instant::now() >= u) {
-            return;
-        }
-        let Some(tx) = &self.tx else { return };
-        if tx.try_send((frame, pixels.to_vec())).is_ok() {
-            self.offered += 1;
-        } else {
-            *self.skipped.lock().unwrap_or_else(|e| e.into_inner()) += 1;
-        }
+    fn taking(&self) -> bool {
+        self.offered < self.wanted && self.until.is_none_or(|u| Instant::now() < u)
     }
 
     /// All frames taken, the time is up, or no frames came.
@@ -126,14 +129,43 @@ impl Grab {
     }
 }
 
-fn write_all(output: &GrabOutput, rx: &Receiver<(u32, Vec<u8>)>) -> Result<u64, String> {
+impl Sink for Grab {
+    fn name(&self) -> &str {
+        NAME
+    }
+
+    fn wants_image(&mut self, _d: &FrameDetections) -> bool {
+        self.taking()
+    }
+
+    fn offer(&mut self, frame: &Arc<ProcessedFrame>) -> Delivery {
+        let (Some(image), Some(tx), true) = (&frame.image, &self.tx, self.taking()) else {
+            return Delivery::Skipped;
+        };
+        let item = (frame.frame(), frame.detections.wall_ns, image.clone());
+        if tx.try_send(item).is_ok() {
+            self.offered += 1;
+            Delivery::Taken
+        } else {
+            *self.skipped.lock().unwrap_or_else(|e| e.into_inner()) += 1;
+            Delivery::Dropped
+        }
+    }
+
+    fn finished(&self) -> bool {
+        !self.taking()
+    }
+}
+
+fn write_all(output: &GrabOutput, rx: &Receiver<Grabbed>) -> Result<u64, String> {
     let mut n = 0u64;
     match output {
         GrabOutput::Png(dir) => {
-            for (frame, px) in rx {
+            for (frame, _, px) in rx {
                 let path = dir.join(format!("frame_{frame:06}.png"));
-                let img = image::GrayImage::from_raw(752, 480, px)
-                    .ok_or_else(|| "frame of the wrong size".to_owned())?;
+                let img =
+                    image::GrayImage::from_raw(FRAME_WIDTH, FRAME_HEIGHT, px.pixels().to_vec())
+                        .ok_or_else(|| "frame of the wrong size".to_owned())?;
                 img.save(&path)
                     .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
                 n += 1;
@@ -152,11 +184,11 @@ fn write_all(output: &GrabOutput, rx: &Receiver<(u32, Vec<u8>)>) -> Result<u64, 
             };
             let mut w = RecordingWriter::new(BufWriter::new(f), &settings, &meta)
                 .map_err(|e| format!("cannot start {}: {e}", file.display()))?;
-            for (frame, px) in rx {
+            for (frame, wall_ns, px) in rx {
                 let mut rec = FrameRecord {
                     frame: u64::from(frame),
-                    log_time_ns: super::monotonic_ns(),
-                    image: Image::from_pixels(752, 480, &px),
+                    log_time_ns: wall_ns,
+                    image: Some(Image::clone(&px)),
                     ..FrameRecord::default()
                 };
                 w.write_frame(&mut rec, 0, "grab")

@@ -1,9 +1,9 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! The production [`Engine`]: `ht4d::Tracker` fed through blink_processor's gap logic.
 
-use ht4d::{Engine as _, Params, Point, Source, TimingFeeder, Tracker};
+use ht4d::{Engine as _, Params, Point, TimingFeeder, Track, Tracker};
 
-use super::tracker::{Blinker, Engine};
+use super::tracker::{Engine, EngineError};
 use crate::config::TrackerConfig;
 
 /// HT4D with its timing feeder.
@@ -66,8 +66,8 @@ impl Engine for Ht4dEngine {
         t_ns: u64,
         points: &[(i32, i32)],
         compute: bool,
-    ) -> Result<Option<Vec<Blinker>>, String> {
-        let stamp = i64::try_from(t_ns).map_err(|_| format!("frame time {t_ns} ns overflows"))?;
+    ) -> Result<Option<Vec<Track>>, EngineError> {
+        let stamp = i64::try_from(t_ns).map_err(|_| EngineError::Time(t_ns))?;
         let gap = self.feeder.on_message(stamp);
         // A wild gap (clock jump) would insert millions of frames; M empty frames already
         // clear the accumulator, so more change nothing.
@@ -76,27 +76,11 @@ impl Engine for Ht4dEngine {
         self.points.clear();
         self.points
             .extend(points.iter().map(|&(x, y)| Point::new(x, y)));
-        self.tracker
-            .insert_frame(&self.points)
-            .map_err(|e| e.to_string())?;
+        self.tracker.insert_frame(&self.points)?;
         if !compute {
             return Ok(None);
         }
-        let results = self.tracker.compute();
-        let blinkers = results
-            .tracks
-            .iter()
-            .map(|t| Blinker {
-                x: t.x,
-                y: t.y,
-                id: t.id.map_or(-1, |i| i32::try_from(i).unwrap_or(-1)),
-                visible: t.source == Source::Visible,
-                signal: t.signal.to_string(),
-                yaw: t.yaw,
-                pitch: t.pitch,
-            })
-            .collect();
-        Ok(Some(blinkers))
+        Ok(Some(self.tracker.compute().tracks.clone()))
     }
 }
 

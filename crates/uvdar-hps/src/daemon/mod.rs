@@ -1,21 +1,23 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! The daemon: one mio event loop over the FPGA backend, the control socket, signals and timers.
+//! The daemon: one mio event loop that routes — the FPGA backend's events to the pipeline,
+//! control requests to their handlers (`control.rs`), signals and timers to housekeeping.
 //!
 //! ```text
-//!  irq endpoint ─► Backend::ready ─► HwEvent ─► Pipeline ─► TrackJob ─► [ht4d thread]
-//!  control socket ─► ControlServer ─► requests ─► control.rs            │ TrackResult + wake
-//!  signals (TERM, INT, HUP) ─► stop / reload          Pipeline::on_result ◄┘
-//!  timer (250 ms) ─► state, STATUS=, watchdog,        └─► recorder thread, grab, observers
-//!                    client timeouts
+//!  irq endpoint ─► Backend::ready ─► HwEvent::Frame ─► Pipeline (frame path, pipeline.rs)
+//!  waker (ht4d result) ─────────────► Pipeline::drain_results ─► sinks (sink.rs)
+//!  control socket ─► ControlServer ─► requests ─► control.rs
+//!  signals (TERM, INT, HUP) ─► stop / reload
+//!  timer (250 ms) ─► state, STATUS=, watchdog, client timeouts, the status for recordings
 //! ```
 //!
-//! Nothing in the loop blocks: the tracker and the recorder have their own threads behind
-//! bounded queues, and slow work requested over the socket (`grab` output) runs on a helper
-//! thread that answers through [`Completion`].
+//! Nothing in the loop blocks: HT4D and every sink have their own threads behind bounded
+//! queues, and slow work requested over the socket (`grab` output) runs on a helper thread that
+//! answers through [`Completion`].
 
 pub mod backend;
 pub mod camera;
 mod control;
+pub mod frame;
 mod grab;
 pub mod ht4d_engine;
 pub mod notify;
@@ -23,6 +25,7 @@ mod options;
 pub mod pipeline;
 mod play;
 pub mod recording;
+pub mod sink;
 pub mod tracker;
 
 use std::io;
@@ -37,10 +40,12 @@ use signal_hook_mio::v1_0::Signals;
 
 use self::backend::{Backend, BackendError, HwEvent};
 use self::notify::Notifier;
-pub use self::options::{Completion, DaemonError, Options, RunSummary, StopHandle, TruthFn};
+pub use self::options::{Completion, DaemonError, Options, RunSummary, StopHandle};
 use self::pipeline::Pipeline;
+pub use self::pipeline::TruthFn;
 use self::recording::Recording;
-use self::tracker::{Engine, TrackerWorker};
+use self::sink::{QueuedSink, Sink};
+use self::tracker::Engine;
 use crate::config::Config;
 use crate::control::server::{ControlServer, Limits};
 use crate::thresholds::Thresholds;
@@ -60,19 +65,19 @@ pub struct Daemon<B: Backend> {
     signals: Option<Signals>,
     waker: Arc<Waker>,
     stop: Arc<AtomicBool>,
-    tracker: Option<TrackerWorker>,
     pipeline: Pipeline,
-    recording: Recording,
     notifier: Notifier,
     opts: Options,
     thresholds: Thresholds,
     completions: (Sender<Completion>, Receiver<Completion>),
-    grab: Option<grab::Grab>,
     play: Option<play::Player>,
     last_status_record: Instant,
     started: Instant,
     camera: camera::CameraLink,
 }
+
+/// Frames an observer sink (`Options::observer`) may hold before it drops.
+const OBSERVER_QUEUE: usize = 4096;
 
 impl<B: Backend> std::fmt::Debug for Daemon<B> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -114,15 +119,18 @@ impl<B: Backend> Daemon<B> {
             None
         };
         let w = waker.clone();
-        let tracker = TrackerWorker::spawn(
-            engine,
-            opts.config.pipeline.tracker_queue,
-            Arc::new(move || {
-                let _ = w.wake();
-            }),
-        )?;
+        let wake = Arc::new(move || {
+            let _ = w.wake();
+        });
         let now = Instant::now();
-        let pipeline = Pipeline::new(&opts.config, now).map_err(DaemonError::Config)?;
+        let mut opts = opts;
+        let mut pipeline = Pipeline::new(&opts.config, engine, wake, opts.truth.take(), now)?;
+        let recording: Box<dyn Sink> = Box::new(Recording::default());
+        let _ = pipeline.add_sink(recording);
+        if let Some(tx) = opts.observer.take() {
+            let sink = QueuedSink::forward("observer", OBSERVER_QUEUE, tx)?;
+            let _ = pipeline.add_sink(Box::new(sink));
+        }
         tracing::info!(
             backend = backend.kind(),
             design_id = format!("{:#010x}", backend.design_id()),
@@ -136,14 +144,11 @@ impl<B: Backend> Daemon<B> {
             signals,
             waker,
             stop: Arc::new(AtomicBool::new(false)),
-            tracker: Some(tracker),
             pipeline,
-            recording: Recording::default(),
             notifier: Notifier::from_env(),
             opts,
             thresholds,
             completions: mpsc::channel(),
-            grab: None,
             play: None,
             last_status_record: now,
             started: now,
@@ -232,7 +237,8 @@ impl<B: Backend> Daemon<B> {
                 self.on_hw_event(ev, now);
             }
             self.feed_replay(now);
-            self.drain_results();
+            let finished = self.pipeline.drain_results(monotonic_ns());
+            self.on_finished_sinks(finished);
             for r in requests {
                 self.handle_request(r, now);
             }
@@ -269,28 +275,20 @@ impl<B: Backend> Daemon<B> {
     }
 
     fn on_hw_event(&mut self, ev: HwEvent, now: Instant) {
-        match &ev {
-            HwEvent::Frame { frame, slot } => {
-                if let Some(g) = self.grab.as_mut() {
-                    if let Some(px) = self.backend.frame(*slot) {
-                        g.offer(*frame, &px);
-                    }
-                }
+        if let HwEvent::ReplayConsumed { .. } = &ev {
+            if let Some(p) = self.play.as_mut() {
+                p.consumed();
             }
-            HwEvent::ReplayConsumed { .. } => {
-                if let Some(p) = self.play.as_mut() {
-                    p.consumed();
-                }
-                self.feed_replay(now);
-            }
-            _ => {}
+            self.feed_replay(now);
         }
-        if let Some(job) = self.pipeline.on_event(ev, now) {
-            let Some(tracker) = self.tracker.as_ref() else {
-                return;
-            };
-            if let Err(job) = tracker.submit(job) {
-                self.pipeline.dropped_job(job.frame);
+        self.pipeline.on_event(ev, &self.backend, now);
+    }
+
+    /// Sinks that finished by themselves (a `grab` that has its frames).
+    fn on_finished_sinks(&mut self, finished: Vec<Box<dyn Sink>>) {
+        for sink in finished {
+            if let Ok(g) = sink.into_any().downcast::<grab::Grab>() {
+                g.finish();
             }
         }
     }
@@ -304,46 +302,6 @@ impl<B: Backend> Daemon<B> {
         if let Err(e) = p.next(&mut self.backend, now) {
             tracing::error!(error = %e, "replay ended, back to the camera");
             self.stop_play();
-        }
-    }
-
-    fn drain_results(&mut self) {
-        let Some(tracker) = self.tracker.as_ref() else {
-            return;
-        };
-        let results = tracker.drain();
-        for r in results {
-            self.on_result(r);
-        }
-    }
-
-    fn on_result(&mut self, r: tracker::TrackResult) {
-        let now_ns = monotonic_ns();
-        let Some(p) = self.pipeline.on_result(r, now_ns) else {
-            return;
-        };
-        if self.recording.is_active() {
-            let frame = p.detections.frame;
-            // Reading a slot costs a 360 KB copy: only for the images the recorder keeps.
-            let every = self.opts.config.recording.image_every.max(1);
-            let image = (frame % every == 0)
-                .then(|| self.pipeline.slot_of(frame))
-                .flatten()
-                .and_then(|s| self.backend.frame(s));
-            let truth = self.opts.truth.as_ref().map(|f| f(frame));
-            let status = if self.last_status_record.elapsed() >= Duration::from_secs(1) {
-                self.last_status_record = Instant::now();
-                Some(self.status(Instant::now()))
-            } else {
-                None
-            };
-            self.recording
-                .submit(&p, image.as_deref(), truth, status.as_ref());
-        }
-        if let Some(obs) = &self.opts.observer {
-            if obs.send(p).is_err() {
-                self.opts.observer = None;
-            }
         }
     }
 
@@ -363,10 +321,19 @@ impl<B: Backend> Daemon<B> {
             self.notifier.ready();
         }
         self.notifier.tick(now, healthy);
-        if let Some(g) = self.grab.as_mut() {
-            if g.expired(now) {
-                self.finish_grab();
-            }
+        let grab_expired = self
+            .pipeline
+            .sinks()
+            .get_mut::<grab::Grab>(grab::NAME)
+            .is_some_and(|g| g.expired(now));
+        if grab_expired {
+            self.finish_grab();
+        }
+        // About once a second the next frame carries the status (recordings' /uvdar/status).
+        if now.duration_since(self.last_status_record) >= Duration::from_secs(1) {
+            self.last_status_record = now;
+            let status = self.status(now);
+            self.pipeline.attach_status(status);
         }
     }
 
@@ -375,24 +342,32 @@ impl<B: Backend> Daemon<B> {
         tracing::info!("shutting down");
         self.stop_play();
         self.backend.stop();
-        if let Some(t) = self.tracker.take() {
-            for r in t.shutdown() {
-                self.on_result(r);
-            }
-        }
+        let sinks = self.pipeline.shutdown(monotonic_ns());
         let mut summary = RunSummary {
             frames: self.pipeline.counters.frames,
             dropped: self.dropped_total(),
             recordings: Vec::new(),
         };
-        if self.recording.is_active() {
-            match self.recording.stop() {
-                Ok(files) => summary.recordings = files,
-                Err(e) => tracing::error!(error = %e, "recording did not finish cleanly"),
+        // Every sink is finalised here, on the loop's thread, newest first.
+        for sink in sinks {
+            let sink = sink.into_any();
+            let sink = match sink.downcast::<Recording>() {
+                Ok(mut rec) => {
+                    if rec.is_active() {
+                        match rec.stop() {
+                            Ok(files) => summary.recordings = files,
+                            Err(e) => {
+                                tracing::error!(error = %e, "recording did not finish cleanly")
+                            }
+                        }
+                    }
+                    continue;
+                }
+                Err(other) => other,
+            };
+            if let Ok(g) = sink.downcast::<grab::Grab>() {
+                g.finish();
             }
-        }
-        if self.grab.is_some() {
-            self.finish_grab();
         }
         summary
     }
@@ -416,6 +391,7 @@ impl<B: Backend> Daemon<B> {
                     tracing::error!(error = %e, "reload: thresholds not applied");
                 }
                 self.opts.config.recording = new.recording;
+                // A running session keeps its settings; the next one starts with these.
                 tracing::info!(path = %path.display(), "configuration reloaded");
             }
             Err(e) => tracing::error!(error = %e, "reload failed, keeping the old configuration"),

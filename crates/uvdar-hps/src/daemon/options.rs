@@ -11,7 +11,8 @@ use mio::Waker;
 use serde_json::Value;
 
 use super::backend::BackendError;
-use super::pipeline::Processed;
+use super::frame::ProcessedFrame;
+use super::pipeline::{PipelineError, TruthFn};
 use crate::config::Config;
 use crate::control::server::ClientId;
 use crate::control::ControlError;
@@ -23,7 +24,7 @@ pub enum DaemonError {
     #[error(transparent)]
     Backend(#[from] BackendError),
     /// The control socket could not be created.
-    #[error("control socket {path}: {source}")]
+    #[error("control socket {path}")]
     Control {
         /// Socket path.
         path: PathBuf,
@@ -31,15 +32,12 @@ pub enum DaemonError {
         source: io::Error,
     },
     /// The event loop's own plumbing (poll, signals, threads) failed.
-    #[error("event loop: {0}")]
+    #[error("event loop")]
     Loop(#[from] io::Error),
-    /// A configuration value the pipeline cannot use.
-    #[error("configuration: {0}")]
-    Config(String),
+    /// The pipeline could not be set up.
+    #[error("pipeline")]
+    Pipeline(#[from] PipelineError),
 }
-
-/// Ground truth of a frame for the recording (twin only).
-pub type TruthFn = Box<dyn Fn(u32) -> Vec<uvdar_record::EmitterRecord> + Send>;
 
 /// How to run the daemon.
 pub struct Options {
@@ -51,8 +49,9 @@ pub struct Options {
     pub control_socket: PathBuf,
     /// Handle SIGTERM/SIGINT/SIGHUP (off for in-process use in tests).
     pub signals: bool,
-    /// Receives every processed frame (demo scoring, tests); bounded by the caller's reading.
-    pub observer: Option<Sender<Processed>>,
+    /// Receives every processed frame (demo scoring, tests), through a bounded sink
+    /// (`observer` in `status --json`, which counts what it drops).
+    pub observer: Option<Sender<Arc<ProcessedFrame>>>,
     /// Ground truth for recordings (twin).
     pub truth: Option<TruthFn>,
     /// The twin's scene seed, for the recording metadata.

@@ -1,20 +1,27 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! Per-frame work of the event loop and the counters behind `status`.
+//! The per-frame flow, end to end, and the counters behind `status`.
 //!
-//! Detection words → post-processing (merging, sun filter; `fpga_regs::postprocess`) → HT4D job.
-//! HT4D result → latency and timing figures, the latest blinkers, the recorder. Every collection
-//! here is bounded by the configuration (ring slots, statistics windows).
+//! [`HwFrame`] (detections + image lease) → post-processing (merging, sun filter;
+//! `fpga_regs::postprocess`) → the image copied once if a sink wants it → the HT4D worker →
+//! its result → one `Arc<ProcessedFrame>` offered to every [`Sink`](super::sink::Sink).
+//! Nothing here waits: HT4D and every sink run behind bounded queues that count their drops.
+//! The pipeline needs no event loop (tests drive it directly); the daemon forwards events to it
+//! and calls [`Pipeline::drain_results`] when the worker wakes it.
 
 use std::collections::BTreeMap;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use fpga_regs::postprocess::{PostConfig, PostOutput, PostProcessor};
+use uvdar_record::{EmitterRecord, Image, FRAME_HEIGHT, FRAME_WIDTH};
 
-use super::backend::{DetectionFrame, HwEvent};
-use super::tracker::{Blinker, TrackJob, TrackResult};
+use super::backend::{HwEvent, ImageSource};
+use super::frame::{FrameClock, FrameDetections, Ht4dResult, HwFrame, ImageMiss, ProcessedFrame};
+use super::sink::{Sink, Sinks};
+use super::tracker::{Engine, TrackJob, TrackResult, TrackerWorker};
 use crate::config::Config;
 use crate::stats::{RateMeter, Window};
-use crate::status::State;
+use crate::status::{State, Status};
 
 /// Samples kept for percentiles (about 17 s at 60 FPS).
 const WINDOW: usize = 1024;
@@ -23,51 +30,44 @@ pub const FRAME_PERIOD_NS: u64 = 16_666_667;
 /// Tracker time of frame 0: upstream's gap logic breaks at t = 0 (ht4d-reference §3).
 const T0_NS: u64 = 1_000_000_000_000;
 
-/// Post-processed detections of one frame, kept until its HT4D result arrives.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct FrameDetections {
-    /// FPGA frame number.
-    pub frame: u32,
-    /// Interrupt time (CLOCK_MONOTONIC ns).
-    pub irq_ns: u64,
-    /// The raw words.
-    pub words: Vec<u32>,
-    /// Markers after merging and the sun filter.
-    pub markers: Vec<(i32, i32)>,
-    /// Sun points.
-    pub sun_points: Vec<(i32, i32)>,
-    /// The FPGA truncated the list.
-    pub truncated: bool,
+/// Ground truth of a frame for the recording (twin only).
+pub type TruthFn = Box<dyn Fn(u32) -> Vec<EmitterRecord> + Send>;
+
+/// Errors of the pipeline's set-up.
+#[derive(Debug, thiserror::Error)]
+pub enum PipelineError {
+    /// The post-processing parameters are unusable.
+    #[error("detection post-processing")]
+    Post(#[source] fpga_regs::postprocess::PostprocessError),
+    /// The HT4D thread could not be started.
+    #[error("cannot start the ht4d thread")]
+    Thread(#[source] std::io::Error),
 }
 
-/// A frame with its HT4D result, for the recorder, `grab` and observers.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Processed {
-    /// The detections.
-    pub detections: FrameDetections,
-    /// The blinkers (empty when results were not computed for this frame).
-    pub blinkers: Vec<Blinker>,
-    /// Whether results were computed for this frame.
-    pub computed: bool,
-    /// HT4D time, ms.
-    pub ht4d_ms: f64,
-    /// Interrupt-to-blinkers latency, ms.
-    pub latency_ms: f64,
-}
-
-/// Counters and the per-frame state machine.
+/// A frame waiting for its HT4D result.
 #[derive(Debug)]
+struct Pending {
+    detections: FrameDetections,
+    image: Option<Arc<Image>>,
+    image_miss: Option<ImageMiss>,
+}
+
+/// The per-frame flow and its counters.
 pub struct Pipeline {
     post: PostProcessor,
     out: PostOutput,
     results_every: u32,
     frame_timeout: Duration,
-    /// Detections waiting for their HT4D result (bounded by the tracker queue + 1).
-    pending: BTreeMap<u32, FrameDetections>,
+    clock: FrameClock,
+    tracker: Option<TrackerWorker>,
+    /// Frames waiting for their HT4D result (bounded by the tracker queue + 2).
+    pending: BTreeMap<u32, Pending>,
     pending_cap: usize,
-    /// Frame number held by each ring slot.
-    slot_frame: Vec<Option<u32>>,
     last_det_frame: Option<u32>,
+    sinks: Sinks,
+    truth: Option<TruthFn>,
+    /// The status to attach to the next frame (`/uvdar/status` in recordings).
+    status_due: Option<Arc<Status>>,
     /// Counters.
     pub counters: Counters,
     fps: RateMeter,
@@ -79,7 +79,16 @@ pub struct Pipeline {
     last_image: Option<Instant>,
     started: Instant,
     /// The latest computed blinkers.
-    pub blinkers: Vec<Blinker>,
+    pub blinkers: Vec<ht4d::Track>,
+}
+
+impl std::fmt::Debug for Pipeline {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Pipeline")
+            .field("counters", &self.counters)
+            .field("sinks", &self.sinks)
+            .finish_non_exhaustive()
+    }
 }
 
 /// Plain counters of the status report.
@@ -89,12 +98,15 @@ pub struct Counters {
     pub frames: u64,
     /// Frames whose image reached a ring slot.
     pub images: u64,
-    /// Images not copied because the DMA was busy.
-    pub images_skipped: u64,
+    /// Images not stored, by cause (each such frame counted once).
+    pub images_missed: BTreeMap<ImageMiss, u64>,
     /// Frames dropped because the tracker queue was full.
     pub tracker_drops: u64,
     /// Frames missing from the detection sequence (missed interrupts or FPGA drops).
     pub frame_gaps: u64,
+    /// Detection records of a frame already processed (records that queued up while the
+    /// daemon was not running read the newest slot): not frames, not losses.
+    pub stale_records: u64,
     /// Interrupts per line.
     pub interrupts: BTreeMap<String, u64>,
     /// Missed interrupts (sequence gaps).
@@ -108,8 +120,15 @@ pub struct Counters {
 }
 
 impl Pipeline {
-    /// A pipeline for `config` (validated).
-    pub fn new(config: &Config, now: Instant) -> Result<Self, String> {
+    /// A pipeline for `config` (validated) with its HT4D worker; `wake` is called from the
+    /// worker after each result (the daemon's mio waker).
+    pub fn new(
+        config: &Config,
+        engine: Box<dyn Engine>,
+        wake: Arc<dyn Fn() + Send + Sync>,
+        truth: Option<TruthFn>,
+        now: Instant,
+    ) -> Result<Self, PipelineError> {
         let d = &config.detection;
         let post = PostProcessor::new(PostConfig {
             merge_distance: d.concentration_distance,
@@ -118,16 +137,22 @@ impl Pipeline {
             max_sun_points: d.max_sun_points,
             ..PostConfig::default()
         })
-        .map_err(|e| e.to_string())?;
+        .map_err(PipelineError::Post)?;
+        let tracker = TrackerWorker::spawn(engine, config.pipeline.tracker_queue, wake)
+            .map_err(PipelineError::Thread)?;
         Ok(Self {
             post,
             out: PostOutput::default(),
             results_every: config.tracker.results_every.max(1),
             frame_timeout: Duration::from_millis(config.pipeline.frame_timeout_ms),
+            clock: FrameClock::sample(),
+            tracker: Some(tracker),
             pending: BTreeMap::new(),
             pending_cap: config.pipeline.tracker_queue + 2,
-            slot_frame: vec![None; config.pipeline.ring_slots],
             last_det_frame: None,
+            sinks: Sinks::default(),
+            truth,
+            status_due: None,
             counters: Counters::default(),
             fps: RateMeter::new(Duration::from_secs(1), 256),
             markers: Window::new(WINDOW),
@@ -141,8 +166,23 @@ impl Pipeline {
         })
     }
 
-    /// Account for one backend event; returns an HT4D job for detections.
-    pub fn on_event(&mut self, ev: HwEvent, now: Instant) -> Option<TrackJob> {
+    /// The running sinks.
+    pub fn sinks(&mut self) -> &mut Sinks {
+        &mut self.sinks
+    }
+
+    /// Add a sink (refused, and given back, when one of its name runs).
+    pub fn add_sink(&mut self, sink: Box<dyn Sink>) -> Result<(), Box<dyn Sink>> {
+        self.sinks.add(sink)
+    }
+
+    /// Attach `status` to the next frame offered to the sinks.
+    pub fn attach_status(&mut self, status: Status) {
+        self.status_due = Some(Arc::new(status));
+    }
+
+    /// Account for one backend event; a frame goes on to HT4D.
+    pub fn on_event(&mut self, ev: HwEvent, images: &dyn ImageSource, now: Instant) {
         match ev {
             HwEvent::Interrupt { line } => {
                 *self.counters.interrupts.entry(line).or_default() += 1;
@@ -151,35 +191,38 @@ impl Pipeline {
                 tracing::warn!(line, count, "interrupts missed");
                 self.counters.missed += count;
             }
-            HwEvent::Frame { frame, slot } => {
-                if let Some(s) = self.slot_frame.get_mut(slot) {
-                    *s = Some(frame);
-                }
-                self.counters.images += 1;
-                self.last_image = Some(now);
-            }
-            HwEvent::FrameSkipped { .. } => self.counters.images_skipped += 1,
-            HwEvent::Detections(d) => return Some(self.on_detections(d, now)),
+            HwEvent::Frame(f) => self.on_frame(f, images, now),
             HwEvent::ReplayConsumed { .. } => {}
             HwEvent::DmaFault { message } => {
                 tracing::warn!(%message, "dma fault recovered");
                 self.counters.dma_faults += 1;
             }
         }
-        None
     }
 
-    fn on_detections(&mut self, d: DetectionFrame, now: Instant) -> TrackJob {
+    fn on_frame(&mut self, f: HwFrame, images: &dyn ImageSource, now: Instant) {
+        let d = f.detections;
         if let Some(prev) = self.last_det_frame {
-            let gap = d.frame.wrapping_sub(prev).wrapping_sub(1);
+            let gap = d.frame.wrapping_sub(prev);
+            if gap == 0 || gap >= 1 << 31 {
+                self.counters.stale_records += 1;
+                return;
+            }
             // A huge "gap" is a counter reset (RUN toggled), not lost frames.
-            if gap > 0 && gap < 1 << 20 {
-                self.counters.frame_gaps += u64::from(gap);
+            if gap > 1 && gap < 1 << 20 {
+                self.counters.frame_gaps += u64::from(gap - 1);
             }
         }
         self.last_det_frame = Some(d.frame);
         if d.truncated {
             self.counters.overflows += 1;
+        }
+        match f.image {
+            Ok(_) => {
+                self.counters.images += 1;
+                self.last_image = Some(now);
+            }
+            Err(cause) => *self.counters.images_missed.entry(cause).or_default() += 1,
         }
         self.post.process_into(&d.words, &mut self.out);
         let pt = |p: &fpga_regs::postprocess::Point| (i32::from(p.x), i32::from(p.y));
@@ -190,68 +233,105 @@ impl Pipeline {
         self.last_detections = Some(now);
         self.markers.push(markers.len() as f64);
         self.suns.push(sun_points.len() as f64);
-        let job = TrackJob {
-            frame: d.frame,
-            irq_ns: d.irq_ns,
-            t_ns: T0_NS + u64::from(d.camera_frame) * FRAME_PERIOD_NS,
-            points: markers.clone(),
-            compute: d.frame % self.results_every == 0,
-        };
-        if self.pending.len() >= self.pending_cap {
-            self.pending.pop_first();
-        }
         let det = FrameDetections {
             frame: d.frame,
             irq_ns: d.irq_ns,
+            wall_ns: self.clock.wall_ns(d.irq_ns),
             words: d.words,
             markers,
             sun_points,
             truncated: d.truncated,
         };
-        self.pending.insert(d.frame, det);
-        job
+        // The one copy out of the ring slot, now, while the lease holds.
+        let image = match f.image {
+            Ok(lease) if self.sinks.want_image(&det) => {
+                let mut img = Image::zeroed(FRAME_WIDTH, FRAME_HEIGHT);
+                images
+                    .read_image(lease, img.pixels_mut())
+                    .then(|| Arc::new(img))
+            }
+            _ => None,
+        };
+        let job = TrackJob {
+            frame: d.frame,
+            irq_ns: d.irq_ns,
+            t_ns: T0_NS + u64::from(d.camera_frame) * FRAME_PERIOD_NS,
+            points: det.markers.clone(),
+            compute: d.frame % self.results_every == 0,
+        };
+        let Some(tracker) = self.tracker.as_ref() else {
+            return;
+        };
+        if tracker.submit(job).is_err() {
+            self.counters.tracker_drops += 1;
+            return;
+        }
+        if self.pending.len() >= self.pending_cap {
+            self.pending.pop_first();
+        }
+        let pending = Pending {
+            detections: det,
+            image,
+            image_miss: f.image.err(),
+        };
+        self.pending.insert(d.frame, pending);
     }
 
-    /// The tracker could not take the job of `frame`.
-    pub fn dropped_job(&mut self, frame: u32) {
-        self.counters.tracker_drops += 1;
-        self.pending.remove(&frame);
+    /// Hand the HT4D results that are ready to the sinks; returns the sinks that finished.
+    pub fn drain_results(&mut self, now_ns: u64) -> Vec<Box<dyn Sink>> {
+        let Some(tracker) = self.tracker.as_ref() else {
+            return Vec::new();
+        };
+        let mut done = Vec::new();
+        for r in tracker.drain() {
+            done.extend(self.on_result(r, now_ns));
+        }
+        done
     }
 
-    /// Account for an HT4D result; `now_ns` is CLOCK_MONOTONIC now.
-    pub fn on_result(&mut self, r: TrackResult, now_ns: u64) -> Option<Processed> {
-        let det = self.pending.remove(&r.frame)?;
+    fn on_result(&mut self, r: TrackResult, now_ns: u64) -> Vec<Box<dyn Sink>> {
+        let Some(p) = self.pending.remove(&r.frame) else {
+            return Vec::new();
+        };
         if let Some(e) = &r.error {
             self.counters.tracker_errors += 1;
             tracing::warn!(frame = r.frame, error = %e, "ht4d failed on a frame");
         }
         let latency_ms = now_ns.saturating_sub(r.irq_ns) as f64 / 1e6;
-        let computed = r.blinkers.is_some();
-        if computed {
-            self.ht4d.push(r.ht4d_ms);
-            self.latency.push(latency_ms);
-        }
-        let blinkers = r.blinkers.unwrap_or_default();
-        if computed {
-            self.blinkers.clone_from(&blinkers);
-        }
-        Some(Processed {
-            detections: det,
+        let result = r.blinkers.map(|blinkers| Ht4dResult {
             blinkers,
-            computed,
             ht4d_ms: r.ht4d_ms,
+        });
+        if let Some(res) = &result {
+            self.ht4d.push(res.ht4d_ms);
+            self.latency.push(latency_ms);
+            self.blinkers.clone_from(&res.blinkers);
+        }
+        let frame = p.detections.frame;
+        let processed = Arc::new(ProcessedFrame {
+            detections: p.detections,
+            image: p.image,
+            image_miss: p.image_miss,
+            result,
             latency_ms,
-        })
+            fps: self.fps.rate(Instant::now()),
+            status: self.status_due.take(),
+            truth: self.truth.as_ref().map(|t| Arc::new(t(frame))),
+        });
+        self.sinks.offer(&processed)
     }
 
-    /// Which frame ring slot `slot` holds, if any.
-    pub fn slot_frame(&self, slot: usize) -> Option<u32> {
-        self.slot_frame.get(slot).copied().flatten()
-    }
-
-    /// The ring slot holding `frame`, if it is still there.
-    pub fn slot_of(&self, frame: u32) -> Option<usize> {
-        self.slot_frame.iter().position(|&f| f == Some(frame))
+    /// Finish the queued HT4D jobs, hand their results on, then stop and return every sink
+    /// (the caller finalises them).
+    pub fn shutdown(&mut self, now_ns: u64) -> Vec<Box<dyn Sink>> {
+        let mut all = Vec::new();
+        if let Some(t) = self.tracker.take() {
+            for r in t.shutdown() {
+                all.extend(self.on_result(r, now_ns));
+            }
+        }
+        all.extend(self.sinks.drain());
+        all
     }
 
     /// The pipeline state and its reason at `now`; `camera` when images are expected.
@@ -323,8 +403,54 @@ impl Pipeline {
 
 #[cfg(test)]
 mod tests {
+    use super::super::frame::{DetectionFrame, SlotLease};
+    use super::super::sink::{Delivery, QueuedSink};
+    use super::super::tracker::tests::track;
+    use super::super::tracker::EngineError;
     use super::*;
     use fpga_regs::detection::{Detection, Kind};
+    use std::sync::mpsc;
+
+    /// Echoes each frame's markers as blinkers, matched to id 0.
+    struct Echo;
+
+    impl Engine for Echo {
+        fn step(
+            &mut self,
+            _t: u64,
+            p: &[(i32, i32)],
+            compute: bool,
+        ) -> Result<Option<Vec<ht4d::Track>>, EngineError> {
+            Ok(compute.then(|| p.iter().map(|&(x, y)| track(x, y, Some(0))).collect()))
+        }
+    }
+
+    /// Ring slots whose pixels are all `slot`.
+    struct Ring;
+
+    impl ImageSource for Ring {
+        fn read_image(&self, lease: SlotLease, into: &mut [u8]) -> bool {
+            into.fill(lease.slot as u8);
+            true
+        }
+    }
+
+    /// Wants the image of even frames.
+    #[derive(Debug)]
+    struct EvenImages(mpsc::Sender<Arc<ProcessedFrame>>);
+
+    impl Sink for EvenImages {
+        fn name(&self) -> &str {
+            "even"
+        }
+        fn wants_image(&mut self, d: &FrameDetections) -> bool {
+            d.frame % 2 == 0
+        }
+        fn offer(&mut self, f: &Arc<ProcessedFrame>) -> Delivery {
+            let _ = self.0.send(f.clone());
+            Delivery::Taken
+        }
+    }
 
     fn word(x: u16, y: u16) -> u32 {
         Detection {
@@ -336,113 +462,138 @@ mod tests {
         .unwrap()
     }
 
-    fn det(frame: u32, words: Vec<u32>) -> HwEvent {
-        HwEvent::Detections(DetectionFrame {
-            frame,
-            camera_frame: frame,
-            irq_ns: 1_000,
-            words,
-            truncated: false,
+    fn frame(n: u32, words: Vec<u32>, image: Result<SlotLease, ImageMiss>) -> HwEvent {
+        HwEvent::Frame(HwFrame {
+            detections: DetectionFrame {
+                frame: n,
+                camera_frame: n,
+                irq_ns: 1_000,
+                words,
+                truncated: false,
+            },
+            image,
         })
     }
 
-    #[test]
-    fn detections_are_merged_and_become_jobs() {
-        let t0 = Instant::now();
-        let mut p = Pipeline::new(&Config::default(), t0).unwrap();
-        let job = p.on_event(
-            det(6, vec![word(100, 100), word(102, 101), word(300, 200)]),
-            t0,
-        );
-        let job = job.unwrap();
-        assert_eq!(job.points.len(), 2, "{:?}", job.points);
-        assert!(job.compute);
-        assert_eq!(job.t_ns, T0_NS + 6 * FRAME_PERIOD_NS);
-        let r = TrackResult {
-            frame: 6,
-            irq_ns: 1_000,
-            blinkers: Some(vec![]),
-            ht4d_ms: 2.0,
-            error: None,
-        };
-        let done = p.on_result(r, 3_001_000).unwrap();
-        assert_eq!(done.detections.markers.len(), 2);
-        assert!((done.latency_ms - 3.0).abs() < 1e-9);
-        assert_eq!(p.latency_ms().1, Some(3.0));
-        assert_eq!(p.ht4d_ms().0, Some(2.0));
+    fn lease(n: u32) -> Result<SlotLease, ImageMiss> {
+        Ok(SlotLease {
+            slot: n as usize % 3,
+            frame: n,
+        })
+    }
+
+    fn pipeline(cfg: &Config) -> Pipeline {
+        Pipeline::new(cfg, Box::new(Echo), Arc::new(|| {}), None, Instant::now()).unwrap()
+    }
+
+    /// Drain until `n` frames reached the sinks (the worker runs on its thread).
+    fn settle(
+        p: &mut Pipeline,
+        rx: &mpsc::Receiver<Arc<ProcessedFrame>>,
+        n: usize,
+    ) -> Vec<Arc<ProcessedFrame>> {
+        let mut got = Vec::new();
+        for _ in 0..500 {
+            p.drain_results(3_001_000);
+            got.extend(rx.try_iter());
+            if got.len() >= n {
+                return got;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        panic!("only {} of {n} frames", got.len());
     }
 
     #[test]
-    fn gaps_overflows_and_drops_are_counted() {
+    fn a_frame_flows_to_every_sink_with_its_image_copied_once_when_wanted() {
+        let mut p = pipeline(&Config::default());
+        let (tx, rx) = mpsc::channel();
+        p.add_sink(Box::new(EvenImages(tx))).unwrap();
+        let (otx, orx) = mpsc::channel();
+        p.add_sink(Box::new(QueuedSink::forward("observer", 8, otx).unwrap()))
+            .unwrap();
         let t0 = Instant::now();
-        let mut p = Pipeline::new(&Config::default(), t0).unwrap();
-        p.on_event(det(1, vec![]), t0);
-        p.on_event(det(4, vec![]), t0);
-        let ev = DetectionFrame {
-            frame: 5,
-            camera_frame: 7,
-            irq_ns: 0,
-            words: vec![],
-            truncated: true,
-        };
-        p.on_event(HwEvent::Detections(ev), t0);
-        p.dropped_job(5);
+        p.on_event(
+            frame(
+                6,
+                vec![word(100, 100), word(102, 101), word(300, 200)],
+                lease(6),
+            ),
+            &Ring,
+            t0,
+        );
+        p.on_event(frame(7, vec![word(10, 10)], lease(7)), &Ring, t0);
+        p.on_event(frame(8, vec![], Err(ImageMiss::DmaBusy)), &Ring, t0);
+        let got = settle(&mut p, &rx, 3);
+        assert_eq!(got[0].frame(), 6);
+        assert_eq!(got[0].detections.markers.len(), 2, "merged");
+        assert_eq!(got[0].blinkers().len(), 2);
+        assert_eq!(got[0].blinkers()[0].id, Some(0));
+        let img = got[0].image.as_ref().expect("even frame, stored: copied");
+        assert!(img.pixels().iter().all(|&v| v == 0), "slot 0's pixels");
+        assert!(got[1].image.is_none(), "nobody wanted frame 7's image");
+        assert_eq!(got[2].image_miss, Some(ImageMiss::DmaBusy));
+        assert!((got[0].latency_ms - 3.0).abs() < 1e-9);
+        assert_eq!(got[0].detections.wall_ns, p.clock.wall_ns(1_000));
+        // The observer saw the same Arc'd frames.
+        let seen: Vec<u32> = settle(&mut p, &orx, 3).iter().map(|f| f.frame()).collect();
+        assert_eq!(seen, vec![6, 7, 8]);
+        assert_eq!(p.counters.images, 2);
+        assert_eq!(p.counters.images_missed[&ImageMiss::DmaBusy], 1);
+        assert_eq!(p.sinks().reports()["observer"].offered, 3);
+        assert!(p.ht4d_ms().0.is_some());
+    }
+
+    #[test]
+    fn each_lost_frame_is_counted_once_and_stale_records_are_not_frames() {
+        let mut p = pipeline(&Config::default());
+        let t0 = Instant::now();
+        p.on_event(frame(1, vec![], lease(1)), &Ring, t0);
+        p.on_event(frame(4, vec![], lease(4)), &Ring, t0);
+        // Records that queued up while the daemon was stopped read the newest slot again.
+        p.on_event(frame(4, vec![], Err(ImageMiss::DmaBusy)), &Ring, t0);
+        p.on_event(frame(3, vec![], lease(3)), &Ring, t0);
         p.on_event(
             HwEvent::Missed {
                 line: "frame".into(),
                 count: 2,
             },
+            &Ring,
             t0,
         );
         p.on_event(
             HwEvent::Interrupt {
                 line: "frame".into(),
             },
+            &Ring,
             t0,
         );
         let c = &p.counters;
         assert_eq!(
-            (
-                c.frames,
-                c.frame_gaps,
-                c.overflows,
-                c.tracker_drops,
-                c.missed
-            ),
-            (3, 2, 1, 1, 2)
+            (c.frames, c.frame_gaps, c.stale_records, c.missed, c.images),
+            (2, 2, 2, 2, 2)
         );
+        assert!(c.images_missed.is_empty(), "stale records miss no image");
         assert_eq!(c.interrupts["frame"], 1);
-        let r = TrackResult {
-            frame: 5,
-            irq_ns: 0,
-            blinkers: None,
-            ht4d_ms: 0.0,
-            error: None,
-        };
-        assert!(
-            p.on_result(r, 0).is_none(),
-            "a dropped job has no pending detections"
-        );
     }
 
     #[test]
     fn state_follows_frames_and_images() {
         let t0 = Instant::now();
         let cfg = Config::default();
-        let mut p = Pipeline::new(&cfg, t0).unwrap();
+        let mut p = Pipeline::new(&cfg, Box::new(Echo), Arc::new(|| {}), None, t0).unwrap();
         assert_eq!(p.state(t0, true).0, State::Starting);
         assert_eq!(
             p.state(t0 + Duration::from_secs(3), true).0,
             State::Degraded
         );
-        p.on_event(det(0, vec![]), t0);
-        p.on_event(HwEvent::Frame { frame: 0, slot: 0 }, t0);
+        p.on_event(frame(0, vec![], lease(0)), &Ring, t0);
         assert_eq!(
             p.state(t0 + Duration::from_millis(100), true),
             (State::Running, None)
         );
         let later = t0 + Duration::from_millis(400);
-        p.on_event(det(1, vec![]), later);
+        p.on_event(frame(1, vec![], Err(ImageMiss::Late)), &Ring, later);
         let (s, why) = p.state(t0 + Duration::from_millis(700), true);
         assert_eq!(s, State::Degraded);
         assert!(
@@ -453,16 +604,14 @@ mod tests {
             p.state(t0 + Duration::from_millis(700), false).0,
             State::Running
         );
-        assert_eq!(p.slot_of(0), Some(0));
-        assert_eq!(p.slot_frame(1), None);
     }
 
     #[test]
     fn detections_before_the_first_image_are_still_starting_not_degraded() {
         let t0 = Instant::now();
         let cfg = Config::default();
-        let mut p = Pipeline::new(&cfg, t0).unwrap();
-        p.on_event(det(0, vec![]), t0);
+        let mut p = Pipeline::new(&cfg, Box::new(Echo), Arc::new(|| {}), None, t0).unwrap();
+        p.on_event(frame(0, vec![], Err(ImageMiss::Late)), &Ring, t0);
         assert_eq!(
             p.state(t0, true),
             (State::Starting, Some("waiting for the first frame".into()))
@@ -470,26 +619,28 @@ mod tests {
         assert_eq!(p.state(t0, false), (State::Running, None));
         let (s, why) = p.state(t0 + Duration::from_secs(3), true);
         assert_eq!(s, State::Degraded, "the grace ends: {why:?}");
-        p.on_event(
-            HwEvent::Frame { frame: 0, slot: 0 },
-            t0 + Duration::from_secs(3),
-        );
-        assert_eq!(
-            p.state(t0 + Duration::from_secs(3), true).0,
-            State::Degraded,
-            "detections are stale by now"
-        );
     }
 
     #[test]
     fn results_every_n_frames() {
         let mut cfg = Config::default();
         cfg.tracker.results_every = 3;
-        let t0 = Instant::now();
-        let mut p = Pipeline::new(&cfg, t0).unwrap();
-        let computes: Vec<bool> = (0..6)
-            .map(|f| p.on_event(det(f, vec![]), t0).unwrap().compute)
+        cfg.pipeline.tracker_queue = 16;
+        let mut p = pipeline(&cfg);
+        let (tx, rx) = mpsc::channel();
+        p.add_sink(Box::new(QueuedSink::forward("observer", 8, tx).unwrap()))
+            .unwrap();
+        for f in 0..6 {
+            p.on_event(
+                frame(f + 1, vec![word(5, 5)], lease(f)),
+                &Ring,
+                Instant::now(),
+            );
+        }
+        let computed: Vec<bool> = settle(&mut p, &rx, 6)
+            .iter()
+            .map(|f| f.result.is_some())
             .collect();
-        assert_eq!(computes, vec![true, false, false, true, false, false]);
+        assert_eq!(computed, vec![false, false, true, false, false, true]);
     }
 }

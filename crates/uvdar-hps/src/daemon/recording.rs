@@ -1,30 +1,36 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! The daemon's side of recording: building frame records and driving `uvdar-record`'s thread.
+//! The recording sink: builds frame records and drives `uvdar-record`'s thread.
 //!
-//! The recorder owns its thread and bounded queue; this module only translates the pipeline's
-//! types and keeps the session state that `status` reports.
+//! The recorder owns its thread and bounded queue (whose drops it counts); this sink only
+//! translates the pipeline's frames, decides which images are kept (`image_every`, applied here
+//! and only here, before the image is copied), and keeps the session state that `status`
+//! reports. It is always among the pipeline's sinks, as `recording`; between sessions it takes
+//! nothing.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Duration;
 
 use uvdar_record::{
-    BlinkerRecord, BlinkerSource, Compression, DetectionWord, EmitterRecord, FrameRecord, Image,
-    Pixel, RecorderConfig, RecorderHandle, RecorderState, RecordingMetadata, StatusRecord,
+    BlinkerRecord, BlinkerSource, Compression, DetectionWord, FrameRecord, Pixel, RecorderConfig,
+    RecorderHandle, RecorderState, RecordingMetadata, StatusRecord,
 };
 
-use super::pipeline::Processed;
+use super::frame::{FrameDetections, ProcessedFrame};
+use super::sink::{Delivery, Sink};
 use crate::config::RecordingConfig;
 use crate::status::{RecordingStatus, Status};
 use crate::thresholds::Thresholds;
 
-/// Frame geometry (the recorder stores mono8 752×480).
-const WIDTH: u32 = 752;
-const HEIGHT: u32 = 480;
+/// The recording sink's name.
+pub const NAME: &str = "recording";
 
 /// Recording session state.
 #[derive(Debug, Default)]
 pub struct Recording {
     handle: Option<RecorderHandle>,
+    /// Keep the image of one frame in this many (by FPGA frame number).
+    image_every: u32,
     last_file: Option<PathBuf>,
     reason: Option<String>,
     messages: u64,
@@ -77,7 +83,8 @@ impl Recording {
         let mut config = RecorderConfig::new(dir);
         config.writer.compression = Compression::parse(&settings.compression)
             .ok_or_else(|| format!("unknown compression {}", settings.compression))?;
-        config.writer.image_every = settings.image_every;
+        // The sink picks the images (`wants_image`); the writer keeps all it is given.
+        config.writer.image_every = 1;
         config.rotate_bytes = (settings.rotate_mib > 0).then_some(settings.rotate_mib << 20);
         config.rotate_duration =
             (settings.rotate_seconds > 0).then(|| Duration::from_secs(settings.rotate_seconds));
@@ -89,7 +96,7 @@ impl Recording {
             thresholds: rec_thresholds(info.thresholds),
             fpga_design_id: info.design_id.clone(),
             scene_seed: info.scene_seed,
-            extra: [("clock".to_owned(), "CLOCK_MONOTONIC".to_owned())].into(),
+            extra: [("clock".to_owned(), CLOCK_NOTE.to_owned())].into(),
         };
         let handle = RecorderHandle::spawn(config, meta).map_err(|e| e.to_string())?;
         let file = handle.first_file().to_owned();
@@ -97,6 +104,7 @@ impl Recording {
         self.last_file = Some(file.clone());
         self.reason = None;
         self.dropped_before = 0;
+        self.image_every = settings.image_every.max(1);
         self.handle = Some(handle);
         Ok(file)
     }
@@ -124,21 +132,6 @@ impl Recording {
                 self.reason = Some(e.to_string());
                 Err(e.to_string())
             }
-        }
-    }
-
-    /// Hand one processed frame to the recorder (never blocks).
-    pub fn submit(
-        &mut self,
-        p: &Processed,
-        image: Option<&[u8]>,
-        truth: Option<Vec<EmitterRecord>>,
-        status: Option<&Status>,
-    ) {
-        let Some(h) = &self.handle else { return };
-        let rec = frame_record(p, image, truth, status);
-        if h.send(rec).is_ok() {
-            self.messages += 1;
         }
     }
 
@@ -179,40 +172,62 @@ impl Recording {
     }
 }
 
+/// What the recordings' metadata says of their clock.
+pub const CLOCK_NOTE: &str =
+    "log_time: CLOCK_REALTIME of the frame (CLOCK_MONOTONIC interrupt time + an offset sampled once per run)";
+
+impl Sink for Recording {
+    fn name(&self) -> &str {
+        NAME
+    }
+
+    fn wants_image(&mut self, d: &FrameDetections) -> bool {
+        self.handle.is_some() && d.frame % self.image_every.max(1) == 0
+    }
+
+    fn offer(&mut self, frame: &Arc<ProcessedFrame>) -> Delivery {
+        let Some(h) = &self.handle else {
+            return Delivery::Skipped;
+        };
+        match h.send(frame_record(frame)) {
+            Ok(()) => {
+                self.messages += 1;
+                Delivery::Taken
+            }
+            Err(_) => Delivery::Dropped,
+        }
+    }
+}
+
 fn pixels(list: &[(i32, i32)]) -> Vec<Pixel> {
     list.iter().map(|&(x, y)| Pixel { x, y }).collect()
 }
 
 /// Build the recorder's record of one frame.
-pub fn frame_record(
-    p: &Processed,
-    image: Option<&[u8]>,
-    truth: Option<Vec<EmitterRecord>>,
-    status: Option<&Status>,
-) -> FrameRecord {
+pub fn frame_record(p: &ProcessedFrame) -> FrameRecord {
     let d = &p.detections;
-    let blinkers = p.computed.then(|| {
-        p.blinkers
+    let blinkers = p.result.as_ref().map(|r| {
+        r.blinkers
             .iter()
             .map(|b| BlinkerRecord {
                 x: b.x,
                 y: b.y,
-                id: b.id,
-                signal: b.signal.chars().map(|c| c == '1').collect(),
+                id: b.id.map_or(-1, |i| i32::try_from(i).unwrap_or(i32::MAX)),
+                signal: (0..b.signal.len()).map(|j| b.signal.bit(j)).collect(),
                 yaw: b.yaw,
                 pitch: b.pitch,
-                source: if b.visible {
-                    BlinkerSource::Visible
-                } else {
-                    BlinkerSource::Hough
+                source: match b.source {
+                    ht4d::Source::Visible => BlinkerSource::Visible,
+                    ht4d::Source::Hough => BlinkerSource::Hough,
                 },
             })
             .collect()
     });
     FrameRecord {
         frame: u64::from(d.frame),
-        log_time_ns: d.irq_ns,
-        image: image.and_then(|px| Image::from_pixels(WIDTH, HEIGHT, px)),
+        log_time_ns: d.wall_ns,
+        // The recorder writes the message header into the image's headroom: its own copy.
+        image: p.image.as_deref().cloned(),
         words: d
             .words
             .iter()
@@ -221,8 +236,8 @@ pub fn frame_record(
         markers: pixels(&d.markers),
         sun_points: pixels(&d.sun_points),
         blinkers,
-        truth,
-        status: status.map(status_record),
+        truth: p.truth.as_deref().cloned(),
+        status: p.status.as_deref().map(status_record),
     }
 }
 

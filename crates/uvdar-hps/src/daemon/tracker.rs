@@ -11,25 +11,17 @@ use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::Instant;
 
-use serde::{Deserialize, Serialize};
+use ht4d::Track;
 
-/// One tracked blinker of a result.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Blinker {
-    /// Image x of the origin (px).
-    pub x: i32,
-    /// Image y of the origin (px).
-    pub y: i32,
-    /// Matched sequence index, −1 when unmatched.
-    pub id: i32,
-    /// True when the origin is a point of the newest frame, false for a Hough peak.
-    pub visible: bool,
-    /// Retrieved blink signal, oldest bit first, as `0`/`1` characters.
-    pub signal: String,
-    /// Average image yaw (rad), if defined.
-    pub yaw: Option<f64>,
-    /// Average image pitch (rad), if defined.
-    pub pitch: Option<f64>,
+/// Why the engine could not take a frame.
+#[derive(Debug, thiserror::Error)]
+pub enum EngineError {
+    /// The frame time does not fit the tracker's signed nanosecond clock.
+    #[error("frame time {0} ns overflows the tracker clock")]
+    Time(u64),
+    /// HT4D refused the frame's points.
+    #[error("ht4d refused the frame")]
+    Frame(#[from] ht4d::FrameError),
 }
 
 /// The tracking engine behind the worker (HT4D in production).
@@ -40,7 +32,7 @@ pub trait Engine: Send {
         t_ns: u64,
         points: &[(i32, i32)],
         compute: bool,
-    ) -> Result<Option<Vec<Blinker>>, String>;
+    ) -> Result<Option<Vec<Track>>, EngineError>;
 }
 
 /// A frame for the worker.
@@ -66,10 +58,10 @@ pub struct TrackResult {
     /// Interrupt time of the frame.
     pub irq_ns: u64,
     /// Blinkers, when results were computed.
-    pub blinkers: Option<Vec<Blinker>>,
+    pub blinkers: Option<Vec<Track>>,
     /// Time HT4D took for this frame (insert + compute), ms.
     pub ht4d_ms: f64,
-    /// The engine's error, if it failed on this frame.
+    /// The engine's error, if it failed on this frame (shown with its cause).
     pub error: Option<String>,
 }
 
@@ -97,7 +89,7 @@ impl TrackerWorker {
                     let started = Instant::now();
                     let (blinkers, error) = match engine.step(job.t_ns, &job.points, job.compute) {
                         Ok(b) => (b, None),
-                        Err(e) => (None, Some(e)),
+                        Err(e) => (None, Some(crate::error::chain(&e))),
                     };
                     let ht4d_ms = started.elapsed().as_secs_f64() * 1e3;
                     let r = TrackResult {
@@ -156,7 +148,7 @@ impl Drop for TrackerWorker {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use std::sync::atomic::{AtomicUsize, Ordering};
     use std::sync::{Condvar, Mutex};
@@ -172,28 +164,32 @@ mod tests {
             _t: u64,
             p: &[(i32, i32)],
             c: bool,
-        ) -> Result<Option<Vec<Blinker>>, String> {
+        ) -> Result<Option<Vec<Track>>, EngineError> {
             let (lock, cv) = &*self.gate;
             let mut open = lock.lock().unwrap();
             while !*open {
                 open = cv.wait(open).unwrap();
             }
             if p.is_empty() {
-                return Err("no points".into());
+                return Err(EngineError::Time(u64::MAX));
             }
-            Ok(c.then(|| {
-                p.iter()
-                    .map(|&(x, y)| Blinker {
-                        x,
-                        y,
-                        id: -1,
-                        visible: true,
-                        signal: String::new(),
-                        yaw: None,
-                        pitch: None,
-                    })
-                    .collect()
-            }))
+            Ok(c.then(|| p.iter().map(|&(x, y)| track(x, y, None)).collect()))
+        }
+    }
+
+    /// A visible, unmatched track at (x, y) with matched id `id`.
+    pub(crate) fn track(x: i32, y: i32, id: Option<usize>) -> Track {
+        Track {
+            x,
+            y,
+            id,
+            source: ht4d::Source::Visible,
+            signal: ht4d::Signal::from_ages(0, 0),
+            yaw: None,
+            pitch: None,
+            all_culled: false,
+            index: 0,
+            peak_value: None,
         }
     }
 
@@ -246,7 +242,7 @@ mod tests {
         let frames: Vec<u32> = results.iter().map(|r| r.frame).collect();
         assert_eq!(frames, vec![0, 1, 2, 9]);
         assert_eq!(results[1].blinkers.as_ref().unwrap()[0].x, 1);
-        assert_eq!(results[3].error.as_deref(), Some("no points"));
+        assert!(results[3].error.as_deref().unwrap().contains("overflows"));
         assert_eq!(wakes.load(Ordering::SeqCst), 4);
     }
 }

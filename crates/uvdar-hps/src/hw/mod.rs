@@ -12,13 +12,14 @@
 //! bitstream that is not the UVDAR design, and a u-dma-buf too small for the rings.
 
 mod dma;
+mod join;
 mod layout;
 mod paths;
 mod udmabuf;
 mod udmabuf_ioctl;
 
 use std::path::Path;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use fpga_regs::{
     map, regmap, Control, DetBufConfig, Fpga, FpgaError, IrqSet, MmioRegion, VideoSource,
@@ -27,11 +28,15 @@ use mio::unix::SourceFd;
 use mio::{Interest, Registry, Token};
 use uvdar_irq::{Event, IrqDevice};
 
+use self::join::FrameJoin;
 pub use self::layout::Layout;
 pub use self::paths::DevicePaths;
 use self::udmabuf::Direction;
 pub use self::udmabuf::{UdmaBuf, UdmabufMap};
-use crate::daemon::backend::{Backend, BackendError, DetectionFrame, HwEvent};
+use crate::daemon::backend::{
+    Backend, BackendError, DetectionFrame, HwEvent, HwFrame, ImageSource, SlotLease,
+};
+use crate::daemon::frame::ImageMiss;
 use crate::thresholds::Thresholds;
 
 /// Names of the lines the pipeline needs.
@@ -43,6 +48,9 @@ const DMA_LINE: &str = "dma0";
 /// Reads of the interrupt endpoint per `ready` call (each returns what is queued, up to the
 /// buffer's capacity).
 const MAX_BATCHES: usize = 4;
+/// Longest a frame's detections wait for its image copy (the copy takes about 1 ms on the
+/// board; the next frame's detections end the wait anyway, after one frame period).
+const IMAGE_WAIT: Duration = Duration::from_millis(50);
 
 /// The FPGA reached through mapped windows and the interrupt endpoint.
 #[derive(Debug)]
@@ -64,6 +72,11 @@ pub struct HwBackend {
     /// DMA-330 frame copies; `None`: CPU copy (no `dma0` line or no DMAC).
     dma: Option<dma::FrameDma>,
     dma_line: Option<u32>,
+    /// Joins each frame's detections with its image.
+    join: FrameJoin,
+    joined: Vec<HwFrame>,
+    /// The frame each ring slot holds (what a lease is checked against).
+    slot_frame: Vec<Option<u32>>,
 }
 
 fn open_err(path: &Path, e: impl std::fmt::Display) -> BackendError {
@@ -162,6 +175,9 @@ impl HwBackend {
             source: VideoSource::Camera,
             dma,
             dma_line,
+            join: FrameJoin::new(IMAGE_WAIT),
+            joined: Vec::new(),
+            slot_frame: vec![None; layout.slots()],
         };
         hw.start()?;
         Ok(hw)
@@ -204,31 +220,49 @@ impl HwBackend {
         self.names.get(line as usize).map_or("?", String::as_str)
     }
 
+    /// The image of `frame` is in ring slot `slot` and synced for the CPU.
+    fn stored(&mut self, frame: u32, slot: usize) {
+        if let Some(s) = self.slot_frame.get_mut(slot) {
+            *s = Some(frame);
+        }
+        self.join
+            .image(frame, Ok(SlotLease { slot, frame }), &mut self.joined);
+    }
+
+    fn missed(&mut self, frame: u32, cause: ImageMiss) {
+        self.join.image(frame, Err(cause), &mut self.joined);
+    }
+
     fn on_frame(&mut self, out: &mut Vec<HwEvent>) -> Result<(), BackendError> {
         let frame = self.fpga.bram_frame().map_err(bus)?;
         self.fpga.ack_irq(IrqSet::FRAME).map_err(bus)?;
         let slot = self.next_slot;
+        // The slot is being overwritten: its old lease ends now.
         if let Some(d) = self.dma.as_mut() {
             match d.start(&self.buf, frame, slot, self.layout.slot_offset(slot)) {
-                Ok(true) => self.next_slot = (slot + 1) % self.layout.slots(),
-                Ok(false) => out.push(HwEvent::FrameSkipped { frame }),
+                Ok(true) => {
+                    self.slot_frame[slot] = None;
+                    self.next_slot = (slot + 1) % self.layout.slots();
+                }
+                Ok(false) => self.missed(frame, ImageMiss::DmaBusy),
                 Err(e) => {
                     d.stop();
                     out.push(HwEvent::DmaFault { message: e });
-                    out.push(HwEvent::FrameSkipped { frame });
+                    self.missed(frame, ImageMiss::DmaFault);
                 }
             }
             return Ok(());
         }
         // CPU copy from the BRAM window (without a DMAC): ~7 ms per frame at the measured
         // 51 MB/s of the H2F bridge under Linux (platform.md §G.2).
+        self.slot_frame[slot] = None;
         self.next_slot = (slot + 1) % self.layout.slots();
         let mut px = vec![0u8; map::FRAME_BYTES];
         self.bram
             .read_bytes(0, &mut px)
             .map_err(|e| BackendError::Bus(e.to_string()))?;
         self.buf.write(self.layout.slot_offset(slot), &px)?;
-        out.push(HwEvent::Frame { frame, slot });
+        self.stored(frame, slot);
         Ok(())
     }
 
@@ -242,27 +276,24 @@ impl HwBackend {
                     .buf
                     .take_for_cpu(off, map::FRAME_BYTES, Direction::FromDevice)
                 {
-                    Ok(()) => out.push(HwEvent::Frame {
-                        frame: job.frame,
-                        slot: job.slot,
-                    }),
+                    Ok(()) => self.stored(job.frame, job.slot),
                     Err(e) => {
                         out.push(HwEvent::DmaFault {
                             message: e.to_string(),
                         });
-                        out.push(HwEvent::FrameSkipped { frame: job.frame });
+                        self.missed(job.frame, ImageMiss::DmaFault);
                     }
                 }
             }
             dma::Completion::Fault(job, message) => {
                 out.push(HwEvent::DmaFault { message });
-                out.push(HwEvent::FrameSkipped { frame: job.frame });
+                self.missed(job.frame, ImageMiss::DmaFault);
             }
             dma::Completion::Running | dma::Completion::Idle => {}
         }
     }
 
-    fn on_detections(&mut self, ts: u64, out: &mut Vec<HwEvent>) -> Result<(), BackendError> {
+    fn on_detections(&mut self, ts: u64) -> Result<(), BackendError> {
         let (last, frame) = self.fpga.det_last().map_err(bus)?;
         self.fpga.ack_irq(IrqSet::DETECTIONS).map_err(bus)?;
         let count = usize::from(last.count).min(usize::from(Layout::DET_SLOT_WORDS) - 1);
@@ -276,14 +307,39 @@ impl HwBackend {
             .map_err(|e| BackendError::Dma(e.to_string()))?;
         // Frames the FPGA dropped so far also advanced every LED's blink sequence.
         let dropped = self.fpga.dropped_frames().map_err(bus)?;
-        out.push(HwEvent::Detections(DetectionFrame {
+        let d = DetectionFrame {
             frame,
             camera_frame: frame.wrapping_add(dropped),
             irq_ns: ts,
             words: std::mem::take(&mut self.words),
             truncated: last.truncated,
-        }));
+        };
+        if self.source == VideoSource::Replay {
+            self.join.alone(d, ImageMiss::Replay, &mut self.joined);
+        } else {
+            self.join.detections(d, Instant::now(), &mut self.joined);
+        }
         Ok(())
+    }
+
+    /// Frames the joiner completed, as events.
+    fn emit_joined(&mut self, out: &mut Vec<HwEvent>) {
+        out.extend(self.joined.drain(..).map(HwEvent::Frame));
+    }
+}
+
+impl ImageSource for HwBackend {
+    fn read_image(&self, lease: SlotLease, into: &mut [u8]) -> bool {
+        // The slot was synced for the CPU when its copy completed (on_dma); a lease whose
+        // slot has been reused since is refused rather than read torn.
+        if self.slot_frame.get(lease.slot) != Some(&Some(lease.frame))
+            || into.len() != map::FRAME_BYTES
+        {
+            return false;
+        }
+        self.buf
+            .read_bytes(self.layout.slot_offset(lease.slot), into)
+            .is_ok()
     }
 }
 
@@ -333,7 +389,7 @@ impl Backend for HwBackend {
                 if ev.line == self.lines[0] {
                     self.on_frame(out)?;
                 } else if ev.line == self.lines[1] {
-                    self.on_detections(ev.timestamp_ns, out)?;
+                    self.on_detections(ev.timestamp_ns)?;
                 } else if Some(ev.line) == self.dma_line {
                     self.on_dma(out);
                 } else if ev.line == self.lines[2] {
@@ -348,6 +404,7 @@ impl Backend for HwBackend {
                 }
             }
             self.events = events;
+            self.emit_joined(out);
             if n == 0 {
                 return Ok(false);
             }
@@ -367,18 +424,6 @@ impl Backend for HwBackend {
     fn thresholds(&self) -> Result<Thresholds, BackendError> {
         let t = self.fpga.thresholds().map_err(bus)?;
         Thresholds::new(t.marker, t.diff, t.sun).map_err(|e| BackendError::Bus(e.to_string()))
-    }
-
-    fn frame(&self, slot: usize) -> Option<Vec<u8>> {
-        if slot >= self.layout.slots() {
-            return None;
-        }
-        // The slot was synced for the CPU when its copy completed (on_dma).
-        let mut px = vec![0u8; map::FRAME_BYTES];
-        self.buf
-            .read_bytes(self.layout.slot_offset(slot), &mut px)
-            .ok()?;
-        Some(px)
     }
 
     fn fpga_dropped(&self) -> u64 {
@@ -417,14 +462,26 @@ impl Backend for HwBackend {
 
     fn poll_interval(&self) -> Option<Duration> {
         // A lost dma0 record must not wedge the copies: check a busy channel now and then.
-        self.dma
+        let dma = self
+            .dma
             .as_ref()
             .filter(|d| d.busy())
-            .map(|_| Duration::from_millis(20))
+            .map(|_| Duration::from_millis(20));
+        // Detections waiting for their image go on at their deadline.
+        let join = self
+            .join
+            .deadline()
+            .map(|t| t.saturating_duration_since(Instant::now()));
+        match (dma, join) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        }
     }
 
     fn poll(&mut self, out: &mut Vec<HwEvent>) -> Result<(), BackendError> {
         self.on_dma(out);
+        self.join.expire(Instant::now(), &mut self.joined);
+        self.emit_joined(out);
         Ok(())
     }
 

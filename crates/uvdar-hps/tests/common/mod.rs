@@ -5,13 +5,14 @@
 
 use std::path::PathBuf;
 use std::sync::mpsc::{self, Receiver};
+use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::Duration;
 
 use serde_json::Value;
 use uvdar_hps::config::Config;
 use uvdar_hps::control::Client;
-use uvdar_hps::daemon::pipeline::Processed;
+use uvdar_hps::daemon::frame::ProcessedFrame;
 use uvdar_hps::daemon::{DaemonError, RunSummary, StopHandle};
 use uvdar_hps::runner::{self, Setup, Target};
 use uvdar_hps::twin_env::TwinEnv;
@@ -22,7 +23,7 @@ pub struct Harness {
     pub socket: PathBuf,
     pub twin: TwinEnv,
     pub stop: StopHandle,
-    pub frames: Receiver<Processed>,
+    pub frames: Receiver<Arc<ProcessedFrame>>,
     pub thread: Option<JoinHandle<Result<RunSummary, DaemonError>>>,
 }
 
@@ -64,7 +65,7 @@ impl Harness {
     }
 
     /// Step the twin one frame at a time and wait for the daemon to process each.
-    pub fn run_frames(&self, n: u32) -> Vec<Processed> {
+    pub fn run_frames(&self, n: u32) -> Vec<Arc<ProcessedFrame>> {
         let mut out = Vec::new();
         for _ in 0..n {
             self.twin.handle.step(1).unwrap();
