@@ -3,7 +3,7 @@
 //!
 //! `cargo bench -p fast-detect --bench detect [-- ITERATIONS]` prints, per vector, the median,
 //! 10th and 90th percentile of the wall time of one `detect_into` call (buffers reused, as in the
-//! daemon), after a warm-up. Vectors: `$UVDAR_VECTORS/fast` or `../shared/vectors/fast`.
+//! daemon), after a warm-up. Vectors: `$UVDAR_VECTORS/fast` or the repository's copy (`crates/test-vectors/data/fast`).
 //!
 //! `--marks`: additionally bracket 10 calls per vector with `getppid()` marker syscalls, for
 //! instruction counting of an armv7 build under qemu-arm with the `insn-marks` TCG plugin

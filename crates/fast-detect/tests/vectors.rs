@@ -2,7 +2,7 @@
 //! The detector against every golden vector in `shared/vectors/fast/` (exact match of points,
 //! sun points and the published flag, in order).
 //!
-//! Vectors are found at `$UVDAR_VECTORS/fast` or `../shared/vectors/fast` next to the repository.
+//! Vectors are found at `$UVDAR_VECTORS/fast` or the repository's copy (`crates/test-vectors/data/fast`).
 
 #[cfg(test)]
 mod tests {

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! The streaming detector's words, post-processed by the daemon's code
 //! (`fpga_regs::postprocess` with `PostConfig::like_cpu_reference`), against every shared FAST
-//! vector (`../shared/vectors/fast/`).
+//! vector (`crates/test-vectors/data/fast/`).
 
 #[cfg(test)]
 mod tests {
@@ -58,7 +58,7 @@ mod tests {
         let mut det = StreamingDetector::new();
         let mut post = PostProcessor::new(PostConfig::like_cpu_reference()).unwrap();
         let mut dirs: Vec<PathBuf> = std::fs::read_dir(vectors())
-            .expect("shared FAST vectors at ../shared/vectors/fast")
+            .expect("FAST vectors in crates/test-vectors/data/fast")
             .map(|e| e.unwrap().path())
             .collect();
         dirs.sort();

@@ -208,9 +208,9 @@ mod tests {
     fn reads_the_shared_tbs_l14_file() {
         let text = std::fs::read_to_string(concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/../../../shared/vectors/ht4d/s06_stress30/sequences.txt"
+            "/../test-vectors/data/ht4d/s06_stress30/sequences.txt"
         ))
-        .expect("shared vectors at ../shared/vectors");
+        .expect("the repository's vectors in crates/test-vectors/data");
         let s = parse_sequences(
             &text,
             SequenceFormat {

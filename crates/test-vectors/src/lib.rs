@@ -1,22 +1,33 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! Where the shared reference vectors are, for the tests and benchmarks of every crate.
+//! Where the reference vectors are, for the tests and benchmarks of every crate.
 //!
-//! The vectors (`ht4d/`, `fast/`, `sequences/`) live outside the repository: at
-//! `$UVDAR_VECTORS`, or else at `../shared/vectors` beside the repository (the layout of the
-//! project machines and of CI). The path is fixed at compile time relative to this crate, so
-//! binaries built for armv7 and run under qemu-arm find them too.
+//! The vectors (`ht4d/`, `fast/`, `sequences/`: upstream's exact outputs) are kept in the
+//! repository, in this crate's `data/`, byte for byte as the project's shared folder holds them,
+//! so a fresh clone alone passes its tests. `$UVDAR_VECTORS` points elsewhere if set. Whenever
+//! the shared folder (`../shared/vectors` beside the repository) is present, a test checks that
+//! the copy equals it, file by file, so nobody can tune an expected output in one place. The path
+//! is fixed at compile time relative to this crate, so binaries built for armv7 and run under
+//! qemu-arm find them too.
 #![forbid(unsafe_code)]
 
 use std::path::PathBuf;
 
-/// The vectors' root: `$UVDAR_VECTORS` or `../shared/vectors` beside the repository (it may
-/// not exist).
+/// The vectors' root: `$UVDAR_VECTORS`, or the repository's copy in this crate's `data/`.
 pub fn root() -> PathBuf {
     std::env::var_os("UVDAR_VECTORS")
         .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/vectors")
-        })
+        .unwrap_or_else(in_repo)
+}
+
+/// The repository's copy.
+pub fn in_repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data")
+}
+
+/// The project's shared folder the copy was taken from (`../shared/vectors` beside the
+/// repository); it may not exist.
+pub fn shared() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/vectors")
 }
 
 /// `root()/part` (e.g. `"fast"`, `"ht4d/s02_moving3"`).
@@ -28,7 +39,7 @@ pub fn dir(part: &str) -> PathBuf {
     let dir = root().join(part);
     assert!(
         dir.is_dir(),
-        "reference vectors not found at {} (set UVDAR_VECTORS to the folder holding ht4d/ and fast/)",
+        "reference vectors not found at {} (set UVDAR_VECTORS to the folder holding ht4d/ and fast/, or unset it for the repository's copy)",
         dir.display()
     );
     dir
@@ -70,6 +81,42 @@ mod tests {
         let frames = fast_frames();
         assert!(frames.windows(2).all(|w| w[0] < w[1]));
         assert!(frames.iter().any(|f| f.ends_with("f11_two_suns")));
+    }
+
+    /// Every file below `dir`, relative to it, sorted.
+    fn files(dir: &std::path::Path) -> Vec<PathBuf> {
+        let mut out = Vec::new();
+        let mut todo = vec![dir.to_path_buf()];
+        while let Some(d) = todo.pop() {
+            for e in std::fs::read_dir(&d).unwrap() {
+                let p = e.unwrap().path();
+                if p.is_dir() {
+                    todo.push(p);
+                } else {
+                    out.push(p.strip_prefix(dir).unwrap().to_path_buf());
+                }
+            }
+        }
+        out.sort();
+        out
+    }
+
+    #[test]
+    fn the_repository_copy_equals_the_shared_vectors_byte_for_byte() {
+        let shared = shared();
+        if !shared.is_dir() {
+            eprintln!("skipped: no shared vectors at {}", shared.display());
+            return;
+        }
+        let ours = in_repo();
+        let (a, b) = (files(&shared), files(&ours));
+        assert_eq!(a, b, "the same files in {} and {}", shared.display(), ours.display());
+        assert!(a.len() > 100, "{} files", a.len());
+        for f in &a {
+            let x = std::fs::read(shared.join(f)).unwrap();
+            let y = std::fs::read(ours.join(f)).unwrap();
+            assert!(x == y, "{} differs from the shared vectors", f.display());
+        }
     }
 
     #[test]

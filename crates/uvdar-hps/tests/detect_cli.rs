@@ -2,7 +2,7 @@
 //! `uvdar-hps detect` at the process boundary: byte-exact output on every shared FAST vector,
 //! and clear errors with the documented exit codes on bad input.
 //!
-//! Vectors are found at `$UVDAR_VECTORS/fast` or `../shared/vectors/fast` next to the repository.
+//! Vectors are found at `$UVDAR_VECTORS/fast` or the repository's copy (`crates/test-vectors/data/fast`).
 
 #[cfg(test)]
 mod tests {

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use fpga_twin::{Scene, SceneConfig, Sequences};
 
-/// The shared vectors directory (`$UVDAR_VECTORS` or `../shared/vectors` next to the repository).
+/// The shared vectors directory (`$UVDAR_VECTORS` or the repository's copy in `crates/test-vectors/data`).
 pub fn vectors() -> PathBuf {
     test_vectors::root()
 }

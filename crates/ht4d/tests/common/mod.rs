@@ -10,7 +10,7 @@ use ht4d::{
 };
 use serde_json::Value;
 
-/// `$UVDAR_VECTORS/ht4d` or `../shared/vectors/ht4d` next to the repository.
+/// `$UVDAR_VECTORS/ht4d` or the repository's copy (`crates/test-vectors/data/ht4d`).
 pub fn vectors_dir() -> PathBuf {
     test_vectors::dir("ht4d")
 }
