@@ -496,7 +496,7 @@ mod tests {
         assert!(e.to_string().contains("tracker.pitch_steps"), "{e}");
         let e = parse("[pipeline]\nring_slots = 1\n").unwrap_err();
         assert!(e.to_string().contains("pipeline.ring_slots"), "{e}");
-        for bad in [0, 33, 2001, u64::MAX] {
+        for bad in [0, 33, 2001, i64::MAX.unsigned_abs()] {
             let e = parse(&format!("[device]\ndma_timeout_ms = {bad}\n")).unwrap_err();
             assert!(e.to_string().contains("device.dma_timeout_ms"), "{e}");
         }
