@@ -337,9 +337,22 @@ impl FrameDma {
             Ok(None) => {
                 self.busy = None;
                 self.timeouts += 1;
+                let p = &self.programs[job.slot % self.programs.len()];
+                let end = u64::from(p.phys) + p.code.len() as u64;
                 let state = self.driver.status(self.channel).map_or_else(
                     |e| e.to_string(),
-                    |s| format!("{:?} at pc {:#010x}", s.state, s.pc),
+                    |st| {
+                        // CPC at the program's end: it ran and its completion was lost; else
+                        // it never started (the DMAGO was not executed).
+                        let ran = (u64::from(p.phys)..=end).contains(&u64::from(st.pc));
+                        format!(
+                            "{:?} at pc {:#010x}, program {:#010x}: {}",
+                            st.state,
+                            st.pc,
+                            p.phys,
+                            if ran { "ran to its end" } else { "did not run" }
+                        )
+                    },
                 );
                 let msg = format!(
                     "frame copy not complete after {} ms (channel {state})",
