@@ -11,8 +11,9 @@ use crate::asm::{AsmError, ProgramBuilder};
 use crate::ccr::{BeatSize, Ccr, Side, CACHE_BUFFERABLE, PROT_PRIVILEGED};
 use crate::isa::{Cond, Event, Insn, MovReg, Periph, PeriphCond, WfpMode};
 
-/// Bytes in one camera frame (752 × 480, 8-bit grey).
-pub const FRAME_BYTES: u32 = 752 * 480;
+/// Bytes in one camera frame (752 × 480, 8-bit grey; defined in `fpga_regs::map`).
+#[allow(clippy::cast_possible_truncation)] // 360 960 fits u32
+pub const FRAME_BYTES: u32 = fpga_regs::map::FRAME_BYTES as u32;
 
 /// Options shared by the generators.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

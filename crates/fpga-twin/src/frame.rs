@@ -3,12 +3,12 @@
 
 use std::path::{Path, PathBuf};
 
-/// Frame width in pixels.
-pub const WIDTH: usize = 752;
+/// Frame width in pixels (the geometry is defined once, in `fpga_regs::map`).
+pub const WIDTH: usize = fpga_regs::map::FRAME_WIDTH;
 /// Frame height in pixels.
-pub const HEIGHT: usize = 480;
+pub const HEIGHT: usize = fpga_regs::map::FRAME_HEIGHT;
 /// Bytes per frame (one byte per pixel).
-pub const FRAME_BYTES: usize = WIDTH * HEIGHT;
+pub const FRAME_BYTES: usize = fpga_regs::map::FRAME_BYTES;
 
 /// Errors of building or loading a frame.
 #[derive(Debug, thiserror::Error)]

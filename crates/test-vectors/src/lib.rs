@@ -110,7 +110,13 @@ mod tests {
         }
         let ours = in_repo();
         let (a, b) = (files(&shared), files(&ours));
-        assert_eq!(a, b, "the same files in {} and {}", shared.display(), ours.display());
+        assert_eq!(
+            a,
+            b,
+            "the same files in {} and {}",
+            shared.display(),
+            ours.display()
+        );
         assert!(a.len() > 100, "{} files", a.len());
         for f in &a {
             let x = std::fs::read(shared.join(f)).unwrap();

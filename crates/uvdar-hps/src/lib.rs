@@ -13,11 +13,13 @@ pub mod commands;
 pub mod config;
 pub mod control;
 pub mod daemon;
+#[cfg(feature = "twin")]
 pub mod demo_score;
 pub mod error;
 pub mod hw;
 pub mod logging;
 pub mod runner;
+#[cfg(feature = "twin")]
 pub mod sequences;
 pub mod stats;
 pub mod status;

@@ -57,9 +57,13 @@ pub struct Setup {
 }
 
 fn sequences_for(config: &Config, twin_fallback: bool) -> Result<String, CliError> {
+    // Without the twin (the board binary) there is no built-in set to fall back to.
+    #[cfg(not(feature = "twin"))]
+    let _ = twin_fallback;
     let path = &config.tracker.sequence_file;
     match std::fs::read_to_string(path) {
         Ok(t) => Ok(t),
+        #[cfg(feature = "twin")]
         Err(e) if twin_fallback => {
             tracing::warn!(path = %path.display(), error = %e, "using the built-in sequence set");
             Ok(crate::sequences::text())

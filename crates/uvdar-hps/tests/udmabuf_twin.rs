@@ -9,7 +9,7 @@ mod common;
 use uvdar_hps::config::Config;
 use uvdar_hps::hw::Layout;
 
-const FRAME_BYTES: usize = 752 * 480;
+const FRAME_BYTES: usize = fpga_regs::map::FRAME_BYTES;
 
 /// (offset, size field, direction) of an inline sync value read back from a file.
 fn decode(path: &std::path::Path) -> (usize, usize, u64) {

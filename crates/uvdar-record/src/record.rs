@@ -6,10 +6,12 @@
 
 use std::collections::BTreeMap;
 
-/// Image width of the MT9V034 sensor / FPGA frame buffer.
-pub const FRAME_WIDTH: u32 = 752;
+/// Image width of the MT9V034 sensor / FPGA frame buffer (defined in `fpga_regs::map`).
+#[allow(clippy::cast_possible_truncation)] // 752 fits u32
+pub const FRAME_WIDTH: u32 = fpga_regs::map::FRAME_WIDTH as u32;
 /// Image height of the MT9V034 sensor / FPGA frame buffer.
-pub const FRAME_HEIGHT: u32 = 480;
+#[allow(clippy::cast_possible_truncation)] // 480 fits u32
+pub const FRAME_HEIGHT: u32 = fpga_regs::map::FRAME_HEIGHT as u32;
 
 /// Bytes reserved in front of an image's pixels for the protobuf header of `foxglove.RawImage`,
 /// so the encoder can hand the MCAP writer one contiguous slice without copying the pixels.

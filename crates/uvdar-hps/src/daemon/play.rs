@@ -14,7 +14,7 @@ use super::backend::Backend;
 
 /// Images kept from an MCAP file (about 43 MB).
 pub const MCAP_MAX_FRAMES: usize = 120;
-const FRAME_BYTES: usize = 752 * 480;
+const FRAME_BYTES: usize = fpga_regs::map::FRAME_BYTES;
 
 #[derive(Debug)]
 enum Frames {

@@ -6,7 +6,7 @@
 //! plus the terminator.
 
 /// Bytes of one frame.
-pub const FRAME_BYTES: usize = 752 * 480;
+pub const FRAME_BYTES: usize = fpga_regs::map::FRAME_BYTES;
 const PAGE: usize = 4096;
 
 const fn page_up(n: usize) -> usize {
