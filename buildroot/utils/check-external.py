@@ -38,7 +38,7 @@ KNOWN_SUFFIXES = {
     "VERSION", "SITE", "SITE_METHOD", "SOURCE", "LICENSE", "LICENSE_FILES", "SUBDIR",
     "DEPENDENCIES", "MODULE_MAKE_OPTS", "MODULE_SUBDIRS", "CARGO_ENV", "CARGO_BUILD_OPTS",
     "CARGO_INSTALL_OPTS", "OVERRIDE_SRCDIR_RSYNC_EXCLUSIONS", "POST_RSYNC_HOOKS",
-    "POST_INSTALL_TARGET_HOOKS", "INSTALL_INIT_SYSTEMD", "VENDOR_DIR",
+    "POST_INSTALL_TARGET_HOOKS", "INSTALL_INIT_SYSTEMD", "VENDOR_DIR", "USERS",
 }
 
 
@@ -225,6 +225,14 @@ def expand(ext, name, value):
     return value.replace(f"$(BR2_EXTERNAL_{name}_PATH)", ext)
 
 
+def board_dts(ext, name, defconfig):
+    """The .dts names Buildroot builds from BR2_LINUX_KERNEL_CUSTOM_DTS_DIR (without suffix)."""
+    d = expand(ext, name, defconfig.get("BR2_LINUX_KERNEL_CUSTOM_DTS_DIR", ""))
+    if not os.path.isdir(d):
+        return []
+    return sorted(f[:-4] for f in os.listdir(d) if f.endswith(".dts"))
+
+
 def check_defconfig(ext, name, defconfig):
     problems = []
     for key, value in defconfig.items():
@@ -241,9 +249,11 @@ def check_defconfig(ext, name, defconfig):
         if defconfig.get(key) != "y":
             problems.append(f"{key}=y is required for this board")
     dts_dir = expand(ext, name, defconfig.get("BR2_LINUX_KERNEL_CUSTOM_DTS_DIR", ""))
-    dts = defconfig.get("BR2_LINUX_KERNEL_INTREE_DTS_NAME", "")
-    if not os.path.isfile(os.path.join(dts_dir, f"{dts}.dts")):
-        problems.append(f"no {dts}.dts in BR2_LINUX_KERNEL_CUSTOM_DTS_DIR ({dts_dir})")
+    if "BR2_LINUX_KERNEL_INTREE_DTS_NAME" in defconfig:
+        problems.append("BR2_LINUX_KERNEL_INTREE_DTS_NAME names a .dts that "
+                        "BR2_LINUX_KERNEL_CUSTOM_DTS_DIR already builds (listed twice)")
+    if len(board_dts(ext, name, defconfig)) != 1:
+        problems.append(f"BR2_LINUX_KERNEL_CUSTOM_DTS_DIR ({dts_dir}) must hold exactly one .dts")
     elif set(os.listdir(dts_dir)) - {f for f in os.listdir(dts_dir) if f.endswith((".dts", ".dtsi"))}:
         problems.append(f"{dts_dir} holds more than .dts/.dtsi files; Buildroot copies all of "
                         "it over the kernel's arch/arm/boot/dts")
@@ -317,7 +327,7 @@ def check_genimage(ext, defconfig):
     if len(boot) != 1 or get(boot[0], "bootable") != "true" or get(boot[0], "image") != "boot.vfat":
         problems.append("sdcard.img: need one bootable 0x0C partition holding boot.vfat")
     files = get(("image boot.vfat", "vfat"), "files") or []
-    dtb = defconfig.get("BR2_LINUX_KERNEL_INTREE_DTS_NAME", "") + ".dtb"
+    dtb = "".join(board_dts(ext, external_name(ext) or "UVDAR", defconfig)[:1]) + ".dtb"
     for need in ("zImage", dtb, "boot.scr", "uvdar.rbf"):
         if need not in files:
             problems.append(f"boot.vfat: {need} missing from files")
@@ -339,6 +349,142 @@ def check_genimage(ext, defconfig):
     return problems
 
 
+# ---------------------------------------------------------------------------------------------
+# what the image needs that Buildroot does not check: users, licences, hashes, profile
+
+
+def mk_value(mk, var):
+    """The value of `VAR = ...` in a package makefile, backslash continuations joined."""
+    m = re.search(rf"^{var}\s*\+?=\s*((?:.*\\\n)*.*)$", mk, re.M)
+    return re.sub(r"\\\n\s*", " ", m.group(1)).strip() if m else None
+
+
+def mk_define(mk, name):
+    m = re.search(rf"^define {name}\s*\n(.*?)^endef", mk, re.M | re.S)
+    return m.group(1) if m else None
+
+
+def check_users(ext):
+    """UVDAR_HPS_USERS creates every user and group the image's files name, as sysusers says."""
+    repo = os.path.dirname(ext)
+    problems = []
+    table = mk_define(read(os.path.join(ext, "package", "uvdar-hps", "uvdar-hps.mk")), "UVDAR_HPS_USERS")
+    if table is None:
+        return ["uvdar-hps.mk: no UVDAR_HPS_USERS (sysusers does not run in the image)"]
+    users, groups, members = {}, {"root"}, set()
+    for line in table.splitlines():
+        f = line.split()
+        if not f or f[0].startswith("#"):
+            continue
+        if len(f) < 8:
+            problems.append(f"UVDAR_HPS_USERS: fewer than 8 fields: {line.strip()}")
+            continue
+        groups.add(f[2])
+        if f[0] != "-":
+            users[f[0]] = (f[1], f[2], f[3])
+            for g in f[7].split(",") if f[7] != "-" else []:
+                groups.add(g)
+                members.add((f[0], g))
+    sysusers = read(os.path.join(repo, "systemd", "uvdar-hps.sysusers"))
+    for kind, name, ident in re.findall(r"^([ugm])\s+(\S+)\s+(\S+)", sysusers, re.M):
+        if kind == "u":
+            uid = ident.split(":")[0]
+            if name not in users or (uid != "-" and users[name][0] != uid):
+                problems.append(f"sysusers user {name} ({ident}) is not in UVDAR_HPS_USERS as such")
+        elif kind == "g" and (name not in groups or
+                              (ident != "-" and any(u[1] == name and u[2] != ident for u in users.values()))):
+            problems.append(f"sysusers group {name} ({ident}) is not in UVDAR_HPS_USERS as such")
+        elif kind == "m" and (name, ident) not in members:
+            problems.append(f"sysusers puts {name} in {ident}; UVDAR_HPS_USERS does not")
+    named = []
+    unit = read(os.path.join(repo, "systemd", "uvdar-hps.service"))
+    named += [("user", u, "uvdar-hps.service") for u in re.findall(r"^User=(\S+)", unit, re.M)]
+    named += [("group", g, "uvdar-hps.service") for g in re.findall(r"^Group=(\S+)", unit, re.M)]
+    for line in read(os.path.join(repo, "systemd", "uvdar-hps.tmpfiles")).splitlines():
+        f = line.split()
+        if len(f) >= 5 and not f[0].startswith("#"):
+            named += [("user", f[3], "uvdar-hps.tmpfiles"), ("group", f[4], "uvdar-hps.tmpfiles")]
+    rules = os.path.join(ext, "board", "de10nano", "rootfs-overlay", "etc", "udev", "rules.d")
+    for r in sorted(os.listdir(rules)):
+        named += [("group", g, r) for g in re.findall(r'GROUP="([^"]+)"', read(os.path.join(rules, r)))]
+    for kind, who, where in named:
+        if who in ("-", "root"):
+            continue
+        if (kind == "user" and who not in users) or (kind == "group" and who not in groups):
+            problems.append(f"{where} names {kind} {who}, which UVDAR_HPS_USERS does not create")
+    return problems
+
+
+def sha256(path):
+    import hashlib
+    with open(path, "rb") as f:
+        return hashlib.sha256(f.read()).hexdigest()
+
+
+def hash_lines(path):
+    """{file: sha256} of a Buildroot .hash file (missing file: {})."""
+    if not os.path.isfile(path):
+        return {}
+    out = {}
+    for line in read(path).splitlines():
+        f = line.split()
+        if len(f) == 3 and f[0] == "sha256":
+            out[f[2]] = f[1]
+    return out
+
+
+def check_licences_and_hashes(ext, name, defconfig):
+    problems = []
+    if defconfig.get("BR2_DOWNLOAD_FORCE_CHECK_HASHES") != "y":
+        problems.append("defconfig: BR2_DOWNLOAD_FORCE_CHECK_HASHES=y is not set")
+    for pkg in sorted(os.listdir(os.path.join(ext, "package"))):
+        up = pkg_upper(pkg)
+        pdir = os.path.join(ext, "package", pkg)
+        mk = read(os.path.join(pdir, f"{pkg}.mk"))
+        hashes = hash_lines(os.path.join(pdir, f"{pkg}.hash"))
+        if not os.path.isfile(os.path.join(pdir, f"{pkg}.hash")):
+            problems.append(f"{pkg}: no {pkg}.hash (Buildroot then checks nothing)")
+        files = (mk_value(mk, f"{up}_LICENSE_FILES") or "").split()
+        if not files:
+            problems.append(f"{pkg}: {up}_LICENSE_FILES is empty (legal-info cannot save it)")
+        if mk_value(mk, f"{up}_SITE_METHOD") == "local":
+            site = (mk_value(mk, f"{up}_SITE") or "").replace(f"$(BR2_EXTERNAL_{name}_PATH)", ext)
+            for f in files:
+                path = os.path.join(site, f)
+                if not os.path.isfile(path):
+                    problems.append(f"{pkg}: licence file {f} does not exist in {site}")
+                elif hashes.get(f) != sha256(path):
+                    problems.append(f"{pkg}: {pkg}.hash has no or a wrong sha256 for {f}")
+            if "legal-info: private RSYNC_VCS_EXCLUSIONS +=" not in mk:
+                problems.append(f"{pkg}: local package without its exclusions for legal-info")
+    version = defconfig.get("BR2_LINUX_KERNEL_CUSTOM_VERSION_VALUE")
+    if version:
+        patch_dir = expand(ext, name, defconfig.get("BR2_GLOBAL_PATCH_DIR", ""))
+        kh = hash_lines(os.path.join(patch_dir, "linux", "linux.hash")) if patch_dir else {}
+        if not re.fullmatch(r"[0-9a-f]{64}", kh.get(f"linux-{version}.tar.xz", "")):
+            problems.append(f"no sha256 for linux-{version}.tar.xz in BR2_GLOBAL_PATCH_DIR/linux/linux.hash")
+    return problems
+
+
+def check_profile(ext):
+    """The shipped binary uses the workspace's release profile (the measured one)."""
+    problems = []
+    import tomllib
+    with open(os.path.join(os.path.dirname(ext), "Cargo.toml"), "rb") as f:
+        release = tomllib.load(f).get("profile", {}).get("release", {})
+    want = {"lto": "fat", "codegen-units": 1, "opt-level": 3}
+    for key, value in want.items():
+        if release.get(key) != value:
+            problems.append(f"Cargo.toml [profile.release] {key} = {release.get(key)!r}, want {value!r}")
+    env = mk_value(read(os.path.join(ext, "package", "uvdar-hps", "uvdar-hps.mk")), "UVDAR_HPS_CARGO_ENV") or ""
+    for var in ("OPT_LEVEL", "LTO", "CODEGEN_UNITS", "DEBUG"):
+        if f"-u CARGO_PROFILE_RELEASE_{var}" not in env:
+            problems.append(f"UVDAR_HPS_CARGO_ENV keeps pkg-cargo.mk's CARGO_PROFILE_RELEASE_{var}")
+    if "-Ctarget-cpu=cortex-a9" not in env:
+        problems.append("UVDAR_HPS_CARGO_ENV: RUSTFLAGS without -Ctarget-cpu=cortex-a9")
+    return problems
+
+
 def main(argv):
     here = os.path.dirname(os.path.abspath(__file__))
     ext = os.path.abspath(argv[1] if len(argv) > 1 else os.path.join(here, ".."))
@@ -354,6 +500,10 @@ def main(argv):
         report.check(f"package {pkg}", check_package(ext, pkg))
     report.check("kconfig (kconfiglib)", check_kconfig(ext, name, defconfig))
     report.check("genimage.cfg and boot.cmd agree with the defconfig", check_genimage(ext, defconfig))
+    report.check("users: UVDAR_HPS_USERS creates what the unit, tmpfiles, udev and sysusers name",
+                 check_users(ext))
+    report.check("licence files and hashes", check_licences_and_hashes(ext, name, defconfig))
+    report.check("uvdar-hps ships the workspace release profile", check_profile(ext))
     print(f"{report.passed} passed, {report.failed} failed")
     return 1 if report.failed else 0
 

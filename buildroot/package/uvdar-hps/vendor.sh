@@ -6,13 +6,14 @@
 #
 #   buildroot/package/uvdar-hps/vendor.sh DEST
 #
-# DEST is what UVDAR_HPS_VENDOR_DIR names, by default $(DL_DIR)/uvdar-hps/vendor (with the
-# default DL_DIR: <buildroot>/dl/uvdar-hps/vendor). It writes DEST (cargo vendor's output) and
-# DEST.Cargo.lock (the lock file it matches, which the package compares before building).
+# DEST is what UVDAR_HPS_VENDOR_DIR names, by default <repository>/vendor/crates (git-ignored;
+# outside Buildroot's dl/, which `make distclean` removes). It writes DEST (cargo vendor's
+# output) and DEST.Cargo.lock (the lock file it matches, which the package compares before
+# building).
 set -euo pipefail
 
 if [[ $# -ne 1 ]]; then
-	echo "usage: $0 DEST   (e.g. ~/buildroot/dl/uvdar-hps/vendor)" >&2
+	echo "usage: $0 DEST   (the default: $0 <repository>/vendor/crates)" >&2
 	exit 2
 fi
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/../../.." && pwd)
