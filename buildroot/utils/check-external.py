@@ -1,20 +1,27 @@
 #!/usr/bin/env python3
 # SPDX-License-Identifier: MIT OR Apache-2.0
-"""Static checks of the UVDAR BR2_EXTERNAL tree that need no Buildroot checkout.
+"""Static checks of the UVDAR BR2_EXTERNAL tree, for what Buildroot itself does not check.
 
-Buildroot itself cannot be vendored here, so its check-package and a real build are out of
-reach (docs/board-bringup.md lists what only a full build checks). This script checks what
-can be checked from the files alone:
+Buildroot's own make, check-package and scripts run on the tree in scripts/test.d/55 (with a
+Buildroot snapshot); this script needs no Buildroot and checks what Buildroot cannot:
 
   kconfig   every Config.in parses with kconfiglib without warnings, references only the
             Buildroot symbols we expect to exist, and the defconfig's package symbols can
             really be set (their dependencies are met by the defconfig)
   packages  package/<name>/ has <name>.mk and Config.in, the banner, BR2_PACKAGE_<NAME>, all
             variables prefixed <NAME>_ with a known suffix, infrastructures in the right order
-  defconfig line syntax, no duplicates, external paths exist, the device tree and boot files
-            named consistently across defconfig, boot.cmd and genimage.cfg
+  defconfig line syntax, no duplicates, external paths exist, one .dts built once, the device
+            tree and boot files named consistently across defconfig, boot.cmd and genimage.cfg
   genimage  the SD card layout: MBR, a 0xA2 preloader partition among the four primaries
             holding the U-Boot image the defconfig builds, a bootable FAT boot partition
+  users     UVDAR_HPS_USERS creates every user and group that the unit, tmpfiles, udev rules
+            and sysusers name, with the IDs sysusers gives
+  licences  every package names its licence files; a local package's exist and match its
+            .hash; a local package's legal-info gets its rsync exclusions
+  hashes    BR2_DOWNLOAD_FORCE_CHECK_HASHES=y, a .hash for every package, a sha256 for the
+            custom kernel version in BR2_GLOBAL_PATCH_DIR/linux/linux.hash
+  profile   the workspace's release profile is the measured one (fat LTO, one codegen unit,
+            opt-level 3) and uvdar-hps.mk removes pkg-cargo.mk's overrides of it
 
 Prints one `ok:`/`FAIL:` line per check and `N passed, M failed`; exits 1 on any failure.
 usage: check-external.py [BR2_EXTERNAL_DIR]   (default: the directory above this script)
