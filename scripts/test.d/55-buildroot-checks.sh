@@ -207,9 +207,30 @@ buildroot_checks() {
 		return "$missing"
 	}
 	expect "buildroot: every defconfig symbol kept in .config" kept
+	# One make (Buildroot parses every package makefile each time): savedefconfig, show-info,
+	# and printvars for every variable the checks below use, quoted (some span lines), split
+	# into one file per variable under $work/pv.
+	local vars="LINUX_DTS_NAME UVDAR_HPS_HASH_FILES UVDAR_IRQ_HASH_FILES U_DMA_BUF_HASH_FILES LINUX_HASH_FILES BR2_DOWNLOAD_FORCE_CHECK_HASHES UVDAR_HPS_BUILD_CMDS PACKAGES_USERS"
+	query() {
+		brmake savedefconfig show-info printvars BR2_DEFCONFIG="$work/saved_defconfig" \
+			VARS="$vars" QUOTED_VARS=YES >"$work/printvars" || return 1
+		grep '^{' "$work/printvars" >"$work/show-info.json" || { echo "no show-info output"; return 1; }
+		rm -rf "$work/pv" && mkdir -p "$work/pv"
+		# shellcheck disable=SC2086 # one argument per variable name
+		"$py" - "$work/printvars" "$work/pv" $vars <<'PY'
+import os, re, sys
+text = open(sys.argv[1]).read()
+got = {m[1]: m[2].replace("'\\''", "'")
+       for m in re.finditer(r"^([A-Za-z0-9_]+)='((?:[^']|'\\'')*)'$", text, re.M | re.S)}
+for var in sys.argv[3:]:
+    assert var in got, f"printvars did not print {var}"
+    with open(os.path.join(sys.argv[2], var), "w") as f:
+        f.write(got[var])
+PY
+	}
+	expect "buildroot: make savedefconfig show-info printvars" query
 	# savedefconfig: what it writes must all be in our defconfig (ours may add defaults).
 	saved() {
-		brmake savedefconfig BR2_DEFCONFIG="$work/saved_defconfig" >/dev/null || return 1
 		local line extra=0
 		while IFS= read -r line; do
 			grep -qxF -- "$line" "$defconfig" || { echo "savedefconfig has, defconfig lacks: $line"; extra=1; }
@@ -221,7 +242,6 @@ buildroot_checks() {
 	expect "buildroot: savedefconfig changes nothing but defaults" saved
 	# show-info: our packages parse, with their dependencies, licences and sources.
 	show_info() {
-		brmake show-info >"$work/show-info.json" || return 1
 		"$py" - "$work/show-info.json" <<'PY'
 import json, sys
 info = json.load(open(sys.argv[1]))
@@ -244,25 +264,6 @@ print({p: info[p]["version"] for p in want})
 PY
 	}
 	expect "buildroot: show-info lists our packages with their dependencies" show_info
-	# printvars: one call for every variable the checks below use, quoted (some span lines),
-	# split into one file per variable under $work/pv.
-	local vars="LINUX_DTS_NAME UVDAR_HPS_HASH_FILES UVDAR_IRQ_HASH_FILES U_DMA_BUF_HASH_FILES LINUX_HASH_FILES BR2_DOWNLOAD_FORCE_CHECK_HASHES UVDAR_HPS_BUILD_CMDS PACKAGES_USERS"
-	printvars() {
-		brmake printvars VARS="$vars" QUOTED_VARS=YES >"$work/printvars" || return 1
-		rm -rf "$work/pv" && mkdir -p "$work/pv"
-		# shellcheck disable=SC2086 # one argument per variable name
-		"$py" - "$work/printvars" "$work/pv" $vars <<'PY'
-import os, re, sys
-text = open(sys.argv[1]).read()
-got = {m[1]: m[2].replace("'\\''", "'")
-       for m in re.finditer(r"^([A-Za-z0-9_]+)='((?:[^']|'\\'')*)'$", text, re.M | re.S)}
-for var in sys.argv[3:]:
-    assert var in got, f"printvars did not print {var}"
-    with open(os.path.join(sys.argv[2], var), "w") as f:
-        f.write(got[var])
-PY
-	}
-	expect "buildroot: printvars" printvars
 	pv() { sed 's/^[[:space:]]*//;s/[[:space:]]*$//' "$work/pv/$1"; }
 	one_dtb() { [[ $(pv LINUX_DTS_NAME) == socfpga_cyclone5_de10nano_uvdar ]] || { echo "LINUX_DTS_NAME='$(pv LINUX_DTS_NAME)'"; return 1; }; }
 	expect "buildroot: the DTB is built once (LINUX_DTS_NAME)" one_dtb
