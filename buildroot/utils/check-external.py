@@ -20,6 +20,7 @@ Buildroot snapshot); this script needs no Buildroot and checks what Buildroot ca
             .hash; a local package's legal-info gets its rsync exclusions
   hashes    BR2_DOWNLOAD_FORCE_CHECK_HASHES=y, a .hash for every package, a sha256 for the
             custom kernel version in BR2_GLOBAL_PATCH_DIR/linux/linux.hash
+  time      chrony instead of timesyncd, one server line in the overlay's chrony.conf
   profile   the workspace's release profile is the measured one (fat LTO, one codegen unit,
             opt-level 3) and uvdar-hps.mk removes pkg-cargo.mk's overrides of it
 
@@ -473,6 +474,24 @@ def check_licences_and_hashes(ext, name, defconfig):
     return problems
 
 
+def check_time(ext, defconfig):
+    """chrony in the image, pointed at one NTP server (the flight computer, set by the user)."""
+    problems = []
+    if defconfig.get("BR2_PACKAGE_CHRONY") != "y":
+        problems.append("defconfig: BR2_PACKAGE_CHRONY=y is not set (ROS stamps are wall-clock)")
+    if defconfig.get("BR2_PACKAGE_SYSTEMD_TIMESYNCD", "y") != "n" and \
+            "# BR2_PACKAGE_SYSTEMD_TIMESYNCD is not set" not in read(
+                os.path.join(ext, "configs", "de10nano_uvdar_defconfig")):
+        problems.append("defconfig: systemd-timesyncd stays on beside chrony")
+    conf = os.path.join(ext, "board", "de10nano", "rootfs-overlay", "etc", "chrony.conf")
+    if not os.path.isfile(conf):
+        return problems + ["rootfs-overlay/etc/chrony.conf is missing"]
+    servers = re.findall(r"^(?:server|pool)\s+\S+", read(conf), re.M)
+    if len(servers) != 1:
+        problems.append(f"chrony.conf: want one server line (the flight computer), found {len(servers)}")
+    return problems
+
+
 def check_profile(ext):
     """The shipped binary uses the workspace's release profile (the measured one)."""
     problems = []
@@ -511,6 +530,7 @@ def main(argv):
                  check_users(ext))
     report.check("licence files and hashes", check_licences_and_hashes(ext, name, defconfig))
     report.check("uvdar-hps ships the workspace release profile", check_profile(ext))
+    report.check("time: chrony with one server (the flight computer)", check_time(ext, defconfig))
     print(f"{report.passed} passed, {report.failed} failed")
     return 1 if report.failed else 0
 

@@ -81,6 +81,8 @@ reject "no hash file for u-dma-buf" "no u-dma-buf.hash" package/u-dma-buf/u-dma-
 reject "hashes not forced" "BR2_DOWNLOAD_FORCE_CHECK_HASHES" configs/de10nano_uvdar_defconfig '/^BR2_DOWNLOAD_FORCE_CHECK_HASHES/d'
 reject "kernel version without a hash" "no sha256 for linux-6.1.183.tar.xz" patches/linux/linux.hash '/linux-6.1.183.tar.xz/d'
 reject "Buildroot's opt-level kept" "CARGO_PROFILE_RELEASE_OPT_LEVEL" package/uvdar-hps/uvdar-hps.mk 's/-u CARGO_PROFILE_RELEASE_OPT_LEVEL //'
+reject "no time-sync client" "BR2_PACKAGE_CHRONY" configs/de10nano_uvdar_defconfig '/^BR2_PACKAGE_CHRONY=y/d'
+reject "chrony without a server" "one server line" board/de10nano/rootfs-overlay/etc/chrony.conf '/^server /d'
 # shellcheck disable=SC2016 # a sed address, not a shell expansion
 reject "DTB listed twice" "listed twice" configs/de10nano_uvdar_defconfig '$a BR2_LINUX_KERNEL_INTREE_DTS_NAME="socfpga_cyclone5_de10nano_uvdar"'
 rm -rf "$work/mutant"
@@ -105,7 +107,7 @@ reject_frag "option whose dependency is off" "FAIL: CONFIG_DMA_CMA=y" 's/^CONFIG
 fake=$work/target
 for f in lib/modules/6.1.183/updates/uvdar_irq.ko lib/modules/6.1.183/updates/u-dma-buf.ko \
 	usr/bin/uvdar-hps etc/uvdar/uvdar.toml usr/lib/systemd/system/uvdar-hps.service \
-	usr/lib/sysusers.d/uvdar-hps.conf usr/lib/tmpfiles.d/uvdar-hps.conf; do
+	usr/lib/sysusers.d/uvdar-hps.conf usr/lib/tmpfiles.d/uvdar-hps.conf usr/sbin/chronyd; do
 	mkdir -p "$fake/$(dirname "$f")" && : >"$fake/$f"
 done
 cp -r "$board/rootfs-overlay/." "$fake/"
@@ -377,6 +379,7 @@ PY
 		install -m 0644 /usr/lib/systemd/system-preset/90-systemd.preset "$tgt/usr/lib/systemd/system-preset/"
 	fi
 	printf 'binary stand-in\n' >"$tgt/usr/bin/uvdar-hps"
+	mkdir -p "$tgt/usr/sbin" && printf 'binary stand-in\n' >"$tgt/usr/sbin/chronyd"
 	: >"$tgt/lib/modules/6.1.183/updates/uvdar_irq.ko"
 	: >"$tgt/lib/modules/6.1.183/updates/u-dma-buf.ko"
 	cp -r "$repo/buildroot/board/de10nano/rootfs-overlay/." "$tgt/"

@@ -26,5 +26,8 @@ need usr/lib/sysusers.d uvdar-hps.conf
 need usr/lib/tmpfiles.d uvdar-hps.conf
 need etc/modules-load.d uvdar.conf
 need etc/udev/rules.d 60-uvdar.rules
+# wall-clock time from the flight computer (ROS stamps)
+need usr/sbin chronyd
+need etc chrony.conf
 
 exit "$fail"
