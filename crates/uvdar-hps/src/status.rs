@@ -67,6 +67,9 @@ pub struct Status {
     pub fps: f64,
     /// Frames whose detections were processed.
     pub frames: u64,
+    /// The FPGA frame number of the newest processed frame.
+    #[serde(default)]
+    pub last_frame: Option<u32>,
     /// Frames lost: dropped by the FPGA, missed interrupts, or the tracker queue full.
     pub dropped_frames: u64,
     /// Of `dropped_frames`: dropped because HT4D was busy.
@@ -230,6 +233,7 @@ mod tests {
             source: "camera".into(),
             fps: 59.96,
             frames: 1200,
+            last_frame: Some(1201),
             dropped_frames: 2,
             tracker_drops: 1,
             interrupts: [("frame".to_owned(), 1201), ("detections".to_owned(), 1200)].into(),

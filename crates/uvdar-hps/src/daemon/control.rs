@@ -275,6 +275,7 @@ impl<B: Backend> Daemon<B> {
             source: if camera { "camera" } else { "replay" }.into(),
             fps,
             frames: c.frames,
+            last_frame: self.pipeline.last_frame(),
             dropped_frames: self.dropped_total(),
             tracker_drops: c.tracker_drops,
             interrupts: c.interrupts,

@@ -372,6 +372,11 @@ impl Pipeline {
         (State::Running, None)
     }
 
+    /// The FPGA frame number of the newest processed frame.
+    pub fn last_frame(&self) -> Option<u32> {
+        self.last_det_frame
+    }
+
     /// Frames per second now.
     pub fn fps(&mut self, now: Instant) -> f64 {
         self.fps.rate(now)

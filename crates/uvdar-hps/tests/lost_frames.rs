@@ -1,0 +1,130 @@
+// SPDX-License-Identifier: MIT OR Apache-2.0
+//! Counting what is lost, two processes: `uvdar-hps twin --devroot DIR` at 60 FPS and
+//! `uvdar-hps run --devroot DIR`. The daemon is stopped (SIGSTOP) for 2 s while the twin goes on;
+//! the interrupt records that queue up meanwhile all read the newest detection slot. Afterwards
+//! every FPGA frame number is either a processed frame or a counted gap, each lost frame is
+//! counted once in `dropped_frames`, and every processed frame's image is either stored or
+//! counted under one cause.
+#![cfg(feature = "twin")]
+
+mod common;
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+    use std::process::{Child, Command, Stdio};
+    use std::time::{Duration, Instant};
+
+    use nix::sys::signal::{kill, Signal};
+    use nix::unistd::Pid;
+    use serde_json::Value;
+
+    use crate::common::binary;
+
+    struct Reap(Child);
+
+    impl Drop for Reap {
+        fn drop(&mut self) {
+            let pid = Pid::from_raw(i32::try_from(self.0.id()).unwrap());
+            let _ = kill(pid, Signal::SIGCONT);
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+
+    fn status(socket: &Path) -> Value {
+        let o = Command::new(binary())
+            .args(["status", "--json", "--control-socket"])
+            .arg(socket)
+            .output()
+            .unwrap();
+        serde_json::from_slice(&o.stdout).unwrap_or_default()
+    }
+
+    fn n(v: &Value, key: &str) -> u64 {
+        v[key].as_u64().unwrap_or_else(|| panic!("{key} in {v}"))
+    }
+
+    fn images(v: &Value) -> u64 {
+        let missed: u64 = v["images_missed"]
+            .as_object()
+            .expect("images_missed")
+            .values()
+            .map(|x| x.as_u64().unwrap())
+            .sum();
+        n(v, "images_stored") + missed
+    }
+
+    #[test]
+    fn a_stopped_daemon_counts_each_lost_frame_once() {
+        let dir = tempfile::tempdir().unwrap();
+        let devroot = dir.path().join("dev");
+        let _twin = Reap(
+            Command::new(binary())
+                .args(["twin", "--devroot"])
+                .arg(&devroot)
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .unwrap(),
+        );
+        let deadline = Instant::now() + Duration::from_secs(20);
+        while !devroot.join("uvdar-irq.sock").exists() {
+            assert!(Instant::now() < deadline, "the twin made no devroot");
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        let socket = dir.path().join("c.sock");
+        let daemon = Reap(
+            Command::new(binary())
+                .args(["run", "--devroot"])
+                .arg(&devroot)
+                .arg("--control-socket")
+                .arg(&socket)
+                .arg("--recordings")
+                .arg(dir.path().join("rec"))
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .unwrap(),
+        );
+        let deadline = Instant::now() + Duration::from_secs(30);
+        while status(&socket)["state"] != "running" {
+            assert!(Instant::now() < deadline, "never running");
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        let before = status(&socket);
+        let pid = Pid::from_raw(i32::try_from(daemon.0.id()).unwrap());
+        kill(pid, Signal::SIGSTOP).unwrap();
+        std::thread::sleep(Duration::from_secs(2));
+        kill(pid, Signal::SIGCONT).unwrap();
+        std::thread::sleep(Duration::from_millis(1500));
+        let after = status(&socket);
+        let d = |key: &str| n(&after, key) - n(&before, key);
+        let last = |v: &Value| v["last_frame"].as_u64().expect("last_frame");
+        let numbers = last(&after) - last(&before);
+        let gaps = d("dropped_frames") - d("tracker_drops");
+        assert!(
+            numbers > 100,
+            "the twin ran on for the 3.5 s: {numbers} frames"
+        );
+        assert_eq!(
+            d("frames") + gaps,
+            numbers,
+            "every frame number is processed or a gap, once: {after}"
+        );
+        assert!(
+            gaps >= 30,
+            "the stop lost frames and they are counted: {gaps}"
+        );
+        assert!(
+            gaps <= numbers,
+            "no loss counted twice: {gaps} of {numbers}"
+        );
+        assert!(d("stale_records") > 0, "records that queued up are stale");
+        assert_eq!(
+            images(&after) - images(&before),
+            d("frames"),
+            "every processed frame's image is stored or missed under one cause"
+        );
+    }
+}
