@@ -220,6 +220,8 @@ impl Detector {
     }
 
     /// Examine the centre (i, j), known to be above the threshold.
+    // Coordinates fit u16: the dimensions are checked in new() (at most 1023 × 1023).
+    #[allow(clippy::cast_possible_truncation)]
     fn pixel<const SWAR: bool>(
         &mut self,
         image: &[u8],

@@ -19,6 +19,16 @@
 //! ```
 //!
 //! The crate is pure (no I/O, no `unsafe`); reading PNGs and masks is the caller's job.
+// The board is 32-bit: every narrowing or sign-changing cast is checked (issue 14); the few
+// that remain say why they cannot lose bits. Test code is exempt.
+#![cfg_attr(
+    not(test),
+    warn(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_possible_wrap
+    )
+)]
 #![forbid(unsafe_code)]
 
 mod config;

@@ -30,6 +30,7 @@ pub const INTERIOR: [(i32, i32); 23] = [
 ];
 
 /// Flat index offsets (`dy * width + dx`) of a pattern for an image `width` pixels wide.
+#[allow(clippy::cast_possible_wrap)] // widths are at most 1023 (checked by the detector)
 pub fn flat<const N: usize>(pattern: &[(i32, i32); N], width: usize) -> [isize; N] {
     // Widths are checked by the detector to fit comfortably in isize.
     let w = width as isize;

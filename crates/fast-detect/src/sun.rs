@@ -76,6 +76,7 @@ impl Cluster {
     }
 
     /// The truncated centroid (sum div count); it lies inside the image, so it fits u16.
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)] // a centroid of image pixels is a non-negative coordinate below 1024
     fn centroid(&self) -> Point {
         Point {
             x: self.x.quotient as u16,

@@ -100,6 +100,7 @@ impl Detection {
     }
 
     /// Decode a word; `None` for the terminator.
+    #[allow(clippy::cast_possible_truncation)] // coordinates are masked to COORD_MAX (10 bits)
     pub const fn decode(word: u32) -> Option<Self> {
         if word == TERMINATOR {
             return None;

@@ -94,6 +94,7 @@ pub struct PostConfig {
 }
 
 impl Default for PostConfig {
+    #[allow(clippy::cast_possible_truncation)] // 752 and 480 fit u16
     fn default() -> Self {
         Self {
             width: crate::map::FRAME_WIDTH as u16,
@@ -181,12 +182,14 @@ impl Sums {
         self.n += 1;
     }
     // Centroids stay within the image, which fits u16, so the narrowing cannot lose bits.
+    #[allow(clippy::cast_possible_truncation)]
     fn truncated(&self) -> Point {
         Point {
             x: (self.x / self.n) as u16,
             y: (self.y / self.n) as u16,
         }
     }
+    #[allow(clippy::cast_possible_truncation)] // same bound as `truncated`
     fn rounded(&self) -> Point {
         let h = self.n / 2;
         Point {

@@ -62,6 +62,26 @@ impl Field {
         (reg & self.mask()) >> self.lsb
     }
 
+    /// Extract a field of at most 8 bits as `u8`.
+    ///
+    /// # Panics
+    /// At compile time (in a `const`) or in debug builds, if the field is wider than 8 bits.
+    #[allow(clippy::cast_possible_truncation)] // the field holds at most 8 bits (asserted)
+    pub const fn get_u8(&self, reg: u32) -> u8 {
+        assert!(self.width <= 8, "field wider than u8");
+        self.get(reg) as u8
+    }
+
+    /// Extract a field of at most 16 bits as `u16`.
+    ///
+    /// # Panics
+    /// At compile time (in a `const`) or in debug builds, if the field is wider than 16 bits.
+    #[allow(clippy::cast_possible_truncation)] // the field holds at most 16 bits (asserted)
+    pub const fn get_u16(&self, reg: u32) -> u16 {
+        assert!(self.width <= 16, "field wider than u16");
+        self.get(reg) as u16
+    }
+
     /// Whether a one-bit field is set in a register value.
     pub const fn is_set(&self, reg: u32) -> bool {
         self.get(reg) != 0

@@ -17,8 +17,8 @@ impl Version {
     /// Decode the raw register value.
     pub const fn from_bits(raw: u32) -> Self {
         Self {
-            major: version::MAJOR.get(raw) as u16,
-            minor: version::MINOR.get(raw) as u16,
+            major: version::MAJOR.get_u16(raw),
+            minor: version::MINOR.get_u16(raw),
         }
     }
     /// The raw register value.
@@ -130,9 +130,9 @@ impl Thresholds {
     /// Decode the raw register value.
     pub const fn from_bits(raw: u32) -> Self {
         Self {
-            marker: thresholds::MARKER.get(raw) as u8,
-            diff: thresholds::DIFF.get(raw) as u8,
-            sun: thresholds::SUN.get(raw) as u8,
+            marker: thresholds::MARKER.get_u8(raw),
+            diff: thresholds::DIFF.get_u8(raw),
+            sun: thresholds::SUN.get_u8(raw),
         }
     }
     /// The raw register value: `marker | diff << 8 | sun << 16`.
@@ -162,8 +162,8 @@ impl DetBufConfig {
     /// Decode the raw register value.
     pub const fn from_bits(raw: u32) -> Self {
         Self {
-            slot_words: det_buf_config::SLOT_WORDS.get(raw) as u16,
-            slots: det_buf_config::SLOTS.get(raw) as u8,
+            slot_words: det_buf_config::SLOT_WORDS.get_u16(raw),
+            slots: det_buf_config::SLOTS.get_u8(raw),
         }
     }
     /// The raw register value.
@@ -204,8 +204,8 @@ impl DetLast {
     /// Decode the raw register value.
     pub const fn from_bits(raw: u32) -> Self {
         Self {
-            count: det_last::COUNT.get(raw) as u16,
-            slot: det_last::SLOT.get(raw) as u8,
+            count: det_last::COUNT.get_u16(raw),
+            slot: det_last::SLOT.get_u8(raw),
             truncated: det_last::TRUNCATED.is_set(raw),
         }
     }

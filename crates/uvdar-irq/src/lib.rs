@@ -24,6 +24,16 @@
 //!
 //! [`abi`] mirrors `kmod/include/uapi/uvdar_irq.h` with compile-time layout assertions;
 //! [`endpoint`] is the serving side of the socket protocol, for the twin and for tests.
+// The board is 32-bit: every narrowing or sign-changing cast is checked (issue 14); the few
+// that remain say why they cannot lose bits. Test code is exempt.
+#![cfg_attr(
+    not(test),
+    warn(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_possible_wrap
+    )
+)]
 #![deny(unsafe_code)]
 
 pub mod abi;
