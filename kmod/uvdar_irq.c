@@ -5,8 +5,10 @@
  * One platform device per device-tree node. Each interrupt line listed in
  * interrupt-names becomes a source of timestamped records; every opener of the
  * misc device gets its own queue of them. Level-triggered lines are masked by
- * the hard handler until user space re-arms them (docs/adr/0001). The node's reg
- * entries are register windows that openers may mmap() uncached.
+ * the handler until user space re-arms them, or until the last opener closes the
+ * device (docs/adr/0001). The node's reg entries are register windows that
+ * openers may mmap() uncached; the driver claims them (request_mem_region), so
+ * /dev/mem and other drivers cannot map them while it is bound.
  *
  * Lifetime: the state lives in a kref-counted struct uvdar_irq_dev that each
  * open file holds, so a file may outlive an unbind; after it the file reports
@@ -23,6 +25,7 @@
 #include <linux/mm.h>
 #include <linux/module.h>
 #include <linux/mod_devicetable.h>
+#include <linux/nospec.h>
 #include <linux/of.h>
 #include <linux/platform_device.h>
 #include <linux/poll.h>
@@ -213,14 +216,55 @@ static int uvdar_irq_open(struct inode *inode, struct file *file)
 	return nonseekable_open(inode, file);
 }
 
+/* Unmask a level line the handler masked; called with udev->ctl_lock held. */
+static void uvdar_irq_unmask(struct uvdar_irq_line *line)
+{
+	struct uvdar_irq_dev *udev = line->udev;
+	bool unmask;
+
+	spin_lock_irq(&udev->lock);
+	unmask = line->masked;
+	line->masked = false;
+	spin_unlock_irq(&udev->lock);
+	if (unmask)
+		enable_irq(line->irq);
+}
+
+/*
+ * The last opener is gone, perhaps killed between a record and its re-arm:
+ * re-arm every masked level line so that a restarted client is not left with a
+ * line masked for good. A source that is still asserted fires once more with
+ * nobody listening and is masked again, exactly as if it had fired while the
+ * device was closed, so a new client still services its sources and re-arms
+ * after opening. Lines disabled with UVDAR_IRQ_IOC_DISABLE stay disabled.
+ */
+static void uvdar_irq_rearm_all(struct uvdar_irq_dev *udev)
+{
+	bool idle;
+	u32 i;
+
+	mutex_lock(&udev->ctl_lock);
+	spin_lock_irq(&udev->lock);
+	idle = list_empty(&udev->readers) && !udev->gone;
+	spin_unlock_irq(&udev->lock);
+	if (idle)
+		for (i = 0; i < udev->num_lines; i++)
+			uvdar_irq_unmask(&udev->lines[i]);
+	mutex_unlock(&udev->ctl_lock);
+}
+
 static int uvdar_irq_release(struct inode *inode, struct file *file)
 {
 	struct uvdar_irq_reader *rd = file->private_data;
 	struct uvdar_irq_dev *udev = rd->udev;
+	bool last;
 
 	spin_lock_irq(&udev->lock);
 	list_del(&rd->node);
+	last = list_empty(&udev->readers);
 	spin_unlock_irq(&udev->lock);
+	if (last)
+		uvdar_irq_rearm_all(udev);
 
 	kfifo_free(&rd->fifo);
 	kfree(rd);
@@ -300,9 +344,6 @@ static __poll_t uvdar_irq_poll(struct file *file, poll_table *wait)
 /* Enable (re-arm) or disable one line; called with udev->ctl_lock held. */
 static void uvdar_irq_set_enabled(struct uvdar_irq_line *line, bool enable)
 {
-	struct uvdar_irq_dev *udev = line->udev;
-	bool unmask;
-
 	if (!enable) {
 		if (line->enabled) {
 			line->enabled = false;
@@ -311,13 +352,8 @@ static void uvdar_irq_set_enabled(struct uvdar_irq_line *line, bool enable)
 		return;
 	}
 
-	spin_lock_irq(&udev->lock);
-	unmask = line->masked;
-	line->masked = false;
-	spin_unlock_irq(&udev->lock);
 	/* The disable depth is (!enabled + masked); undo each part once. */
-	if (unmask)
-		enable_irq(line->irq);
+	uvdar_irq_unmask(line);
 	if (!line->enabled) {
 		line->enabled = true;
 		enable_irq(line->irq);
@@ -339,7 +375,7 @@ static long uvdar_irq_ioctl_line(struct uvdar_irq_dev *udev, unsigned int cmd,
 	else if (index >= udev->num_lines)
 		ret = -EINVAL;
 	else
-		uvdar_irq_set_enabled(&udev->lines[index],
+		uvdar_irq_set_enabled(&udev->lines[array_index_nospec(index, udev->num_lines)],
 				      cmd == UVDAR_IRQ_IOC_ENABLE);
 	mutex_unlock(&udev->ctl_lock);
 	return ret;
@@ -354,7 +390,8 @@ static long uvdar_irq_line_info(struct uvdar_irq_dev *udev, void __user *argp)
 		return -EFAULT;
 	if (info.line >= udev->num_lines)
 		return -EINVAL;
-	line = &udev->lines[info.line];
+	/* User-chosen index: no speculative out-of-bounds load past the check. */
+	line = &udev->lines[array_index_nospec(info.line, udev->num_lines)];
 
 	memset(&info, 0, sizeof(info));
 	info.line = line->index;
@@ -381,7 +418,7 @@ static long uvdar_irq_counters(struct uvdar_irq_reader *rd, void __user *argp)
 		return -EFAULT;
 	if (cnt.line >= udev->num_lines)
 		return -EINVAL;
-	line = &udev->lines[cnt.line];
+	line = &udev->lines[array_index_nospec(cnt.line, udev->num_lines)];
 
 	memset(&cnt, 0, sizeof(cnt));
 	cnt.line = line->index;
@@ -403,7 +440,7 @@ static long uvdar_irq_window_info(struct uvdar_irq_dev *udev, void __user *argp)
 		return -EFAULT;
 	if (info.index >= udev->num_windows)
 		return -EINVAL;
-	win = &udev->windows[info.index];
+	win = &udev->windows[array_index_nospec(info.index, udev->num_windows)];
 
 	memset(&info, 0, sizeof(info));
 	info.index = win - udev->windows;
@@ -470,8 +507,12 @@ static int uvdar_irq_mmap(struct file *file, struct vm_area_struct *vma)
 	if (i == udev->num_windows)
 		return -EINVAL;
 
-	/* Registers: uncached, never expanded by mremap, not in core dumps. */
-	vma->vm_flags |= VM_IO | VM_DONTEXPAND | VM_DONTDUMP;
+	/*
+	 * Registers: uncached. io_remap_pfn_range() marks the area VM_IO |
+	 * VM_PFNMAP | VM_DONTEXPAND | VM_DONTDUMP itself on every kernel this
+	 * builds for (6.1 to 6.12), so no flag is set here (vm_flags became
+	 * read-only in 6.3).
+	 */
 	vma->vm_page_prot = pgprot_noncached(vma->vm_page_prot);
 	return io_remap_pfn_range(vma, vma->vm_start,
 				  (win->phys + (off - win->offset)) >> PAGE_SHIFT,
@@ -487,7 +528,7 @@ static const struct file_operations uvdar_irq_fops = {
 	.unlocked_ioctl = uvdar_irq_ioctl,
 	.compat_ioctl = compat_ptr_ioctl,
 	.mmap = uvdar_irq_mmap,
-	.llseek = no_llseek,
+	/* No .llseek: nonseekable_open() makes lseek() fail with ESPIPE (no_llseek is gone in 6.12). */
 };
 
 /* Last devm action: drops the bound device's reference once the IRQs are freed. */
@@ -537,6 +578,7 @@ static int uvdar_irq_probe_windows(struct platform_device *pdev,
 	struct device *dev = &pdev->dev;
 	struct uvdar_irq_window *win;
 	struct resource *res;
+	const char *name;
 	u32 i;
 
 	for (i = 0; (res = platform_get_resource(pdev, IORESOURCE_MEM, i)); i++) {
@@ -547,12 +589,22 @@ static int uvdar_irq_probe_windows(struct platform_device *pdev,
 			return dev_err_probe(dev, -EINVAL,
 					     "reg window %pR is not page aligned\n", res);
 		win = &udev->windows[i];
+		/* Without reg-names the resource carries the node name. */
+		strscpy(win->name, res->name ?: "", sizeof(win->name));
+		/*
+		 * Claim the window (IORESOURCE_BUSY): another driver's claim then fails,
+		 * and with CONFIG_IO_STRICT_DEVMEM /dev/mem refuses to map it.
+		 */
+		name = devm_kasprintf(dev, GFP_KERNEL, "uvdar_irq %s", win->name);
+		if (!name)
+			return -ENOMEM;
+		if (!devm_request_mem_region(dev, res->start, resource_size(res), name))
+			return dev_err_probe(dev, -EBUSY, "reg window %pR is claimed already\n",
+					     res);
 		win->phys = res->start;
 		win->size = resource_size(res);
 		/* Indexed by physical address like /dev/mem: one mapping code for both. */
 		win->offset = win->phys;
-		/* Without reg-names the resource carries the node name. */
-		strscpy(win->name, res->name ?: "", sizeof(win->name));
 	}
 	udev->num_windows = i;
 	return 0;
@@ -654,7 +706,12 @@ static int uvdar_irq_probe(struct platform_device *pdev)
 	udev->misc.minor = MISC_DYNAMIC_MINOR;
 	udev->misc.fops = &uvdar_irq_fops;
 	udev->misc.parent = dev;
-	/* The first node is /dev/uvdar-irq, as the daemon expects; others get their node name. */
+	/*
+	 * The device is named after the node without its unit address: the node
+	 * uvdar-irq@ff200000 gives /dev/uvdar-irq, the name the daemon opens; any
+	 * other node gets its own name. Node names must therefore be unique among
+	 * uvdar,uvdar-irq nodes (a repeated one fails misc_register()).
+	 */
 	udev->misc.name = devm_kasprintf(dev, GFP_KERNEL, "%pOFn", dev->of_node);
 	if (!udev->misc.name)
 		return -ENOMEM;

@@ -5,7 +5,8 @@
 #   MACHINE, KREL (expected uname -r), GICD (distributor base), INTID_FRAME,
 #   INTID_DET (level lines "frame", "detections" of /dev/uvdar-irq), INTID_EDGE
 #   (edge line of /dev/uvdar-edge), LINES, EDGE_LINES (expected LINE_INFO tables),
-#   QMP (1: the host pulses PL061 line 3 when asked).
+#   QMP (1: the host pulses PL061 line 3 when asked), WIN0 and WIN0_LAST (physical addresses of
+#   the first and last word of /dev/uvdar-irq's window 0).
 # Each check prints "ok: ..." or "FAIL: ..."; the status is 1 if any failed.
 # shellcheck disable=SC1091 # written into the initramfs by kmod/test/run
 . /etc/uvt.conf
@@ -45,6 +46,10 @@ t "probe with fewer interrupt-names than interrupts failed" \
 t "probe with a repeated interrupt name failed" \
 	sh -c "dmesg | grep -q 'uvdar-dupnames: .*interrupt name same repeated'"
 t "/proc/interrupts lists the named lines" grep -q 'uvdar-frame' /proc/interrupts
+t "/proc/iomem: the windows fpga and dmac are claimed by uvdar_irq" \
+	sh -c "grep -q ' : uvdar_irq fpga\$' /proc/iomem && grep -q ' : uvdar_irq dmac\$' /proc/iomem"
+t "a second claim of a claimed window fails (uvdar-clash probe: claimed already)" \
+	sh -c "dmesg | grep -q 'uvdar-clash: error -EBUSY: reg window .* is claimed already'"
 
 # --- ABI, delivery, level and edge semantics, readers, read() rules
 uvt_run info /dev/uvdar-irq "$LINES"
@@ -52,6 +57,7 @@ uvt_run info /dev/uvdar-edge "$EDGE_LINES"
 uvt_run deliver /dev/uvdar-irq frame "$INTID_FRAME" 200
 uvt_run deliver /dev/uvdar-edge edge "$INTID_EDGE" 200
 uvt_run level /dev/uvdar-irq detections "$INTID_DET"
+uvt_run killed /dev/uvdar-irq detections "$INTID_DET"
 uvt_run edge /dev/uvdar-edge edge "$INTID_EDGE"
 uvt_run readers /dev/uvdar-irq "$INTID_FRAME"
 uvt_run nonblock /dev/uvdar-irq
@@ -112,14 +118,20 @@ hold_rc=$?
 cat /tmp/hold.out
 fails=$((fails + $(grep -c '^FAIL' /tmp/hold.out)))
 t "unbind while open: the holder exits cleanly" [ $hold_rc -eq 0 ]
+# The unbind released the windows: /dev/mem may map them again, and shows what "uvt mmap"
+# wrote through the module's mapping at the first and last word of window 0.
+t "unbind released the windows (/proc/iomem has no uvdar_irq fpga)" \
+	sh -c "! grep -q 'uvdar_irq fpga' /proc/iomem"
+t "the module's mapping wrote the window's physical memory (read back through /dev/mem)" \
+	test "$(devmem "$WIN0" 32)" = 0x11223344 -a "$(devmem "$WIN0_LAST" 32)" = 0xA5A5F00D
 echo "$dev" > /sys/bus/platform/drivers/uvdar-irq/bind
 t "rebind: /dev/uvdar-irq is back" [ -c /dev/uvdar-irq ]
 uvt_run deliver /dev/uvdar-irq frame "$INTID_FRAME" 3
 
 # --- unload, reload cycles
 t "rmmod uvdar_irq" rmmod uvdar_irq
-t "after rmmod: no device node, no requested line" \
-	sh -c '[ ! -e /dev/uvdar-irq ] && ! grep -q uvdar /proc/interrupts'
+t "after rmmod: no device node, no requested line, no claimed window" \
+	sh -c '[ ! -e /dev/uvdar-irq ] && ! grep -q uvdar /proc/interrupts && ! grep -q uvdar_irq /proc/iomem'
 cycles=0
 for i in 1 2 3 4 5; do
 	insmod /uvdar_irq.ko && [ -c /dev/uvdar-irq ] && rmmod uvdar_irq && cycles=$((cycles + 1))

@@ -20,7 +20,9 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/ioctl.h>
+#include <signal.h>
 #include <sys/mman.h>
+#include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -406,9 +408,10 @@ static void *try_map(int fd, uint64_t off, size_t len, int flags)
 static int case_mmap(int fd)
 {
 	struct uvdar_irq_window_info w0 = { .index = 0 }, w1 = { .index = 1 };
-	volatile uint32_t *p, *m;
+	volatile uint32_t *p;
 	void *q;
 	size_t words;
+	int mem;
 
 	if (ioctl(fd, UVDAR_IRQ_IOC_WINDOW_INFO, &w0) || ioctl(fd, UVDAR_IRQ_IOC_WINDOW_INFO, &w1))
 		die("ioctl WINDOW_INFO");
@@ -418,15 +421,20 @@ static int case_mmap(int fd)
 	if (p == MAP_FAILED)
 		return 0;
 	words = w0.size / 4;
-	m = map_phys(w0.phys, w0.size);
 	p[0] = 0x11223344;
 	p[words - 1] = 0xa5a5f00d;
-	check(m[0] == 0x11223344 && m[words - 1] == 0xa5a5f00d,
-	      "mmap: writes land at the window's physical address (seen through /dev/mem)");
-	m[1] = 0xcafe0001;
-	check(p[1] == 0xcafe0001, "mmap: uncached, /dev/mem writes are visible at once");
-	munmap((void *)m, w0.size);
+	/* guest.sh reads these back through /dev/mem once the unbind has released the window. */
+	check(p[0] == 0x11223344 && p[words - 1] == 0xa5a5f00d,
+	      "mmap: the whole window is writable and reads back");
 	munmap((void *)p, w0.size);
+	/* The driver claimed the window: with IO_STRICT_DEVMEM, /dev/mem may not map it. */
+	mem = open("/dev/mem", O_RDWR | O_SYNC);
+	q = mem < 0 ? MAP_FAILED : try_map(mem, w0.phys, 4096, MAP_SHARED);
+	check(mem >= 0 && q == MAP_FAILED && errno == EPERM,
+	      "mmap: /dev/mem refuses the claimed window %s (EPERM)", w0.name);
+	if (mem >= 0)
+		close(mem);
+	check(lseek(fd, 0, SEEK_SET) == -1 && errno == ESPIPE, "lseek gives ESPIPE (nonseekable)");
 
 	q = try_map(fd, w1.mmap_offset, w1.size, MAP_SHARED);
 	check(q != MAP_FAILED, "mmap: window %s", w1.name);
@@ -445,6 +453,64 @@ static int case_mmap(int fd)
 	check(q == MAP_FAILED && errno == EINVAL, "mmap: offset 0 (no window) gives EINVAL");
 	q = try_map(fd, w0.phys, 4096, MAP_PRIVATE);
 	check(q == MAP_FAILED && errno == EINVAL, "mmap: MAP_PRIVATE gives EINVAL");
+	return 0;
+}
+
+/*
+ * A client dies (SIGKILL) holding a level line masked: it got the MASKED record
+ * and never re-armed. Once its file is released (the last one), the module has
+ * re-armed the line, so a new opener gets the next interrupt without ENABLE.
+ */
+static int case_killed(const char *dev, const char *name, unsigned int intid)
+{
+	struct uvdar_irq_line_info li;
+	struct uvdar_irq_event ev, ev2;
+	int pfd[2], fd, got, st;
+	unsigned int line;
+	pid_t pid;
+
+	if (pipe(pfd))
+		die("pipe");
+	pid = fork();
+	if (pid < 0)
+		die("fork");
+	if (pid == 0) {
+		fd = open_dev(dev, 0);
+		line = line_index(fd, name);
+		set_line(fd, line, 1);
+		inject(intid);
+		memset(&ev, 0, sizeof(ev));
+		read_one(fd, &ev, 1000);
+		li = (struct uvdar_irq_line_info){ .line = line };
+		ioctl(fd, UVDAR_IRQ_IOC_LINE_INFO, &li);
+		ev.flags |= li.masked ? 0x100 : 0;
+		if (write(pfd[1], &ev, sizeof(ev)) != sizeof(ev))
+			_exit(1);
+		pause();
+		_exit(0);
+	}
+	close(pfd[1]);
+	got = read(pfd[0], &ev, sizeof(ev)) == sizeof(ev);
+	close(pfd[0]);
+	check(got && (ev.flags & UVDAR_IRQ_EVENT_MASKED) && (ev.flags & 0x100),
+	      "killed client: it got a MASKED record on %s and LINE_INFO said masked", name);
+	kill(pid, SIGKILL);
+	waitpid(pid, &st, 0);
+	check(WIFSIGNALED(st) && WTERMSIG(st) == SIGKILL, "killed client: died of SIGKILL");
+
+	fd = open_dev(dev, 0);
+	line = line_index(fd, name);
+	li = (struct uvdar_irq_line_info){ .line = line };
+	ioctl(fd, UVDAR_IRQ_IOC_LINE_INFO, &li);
+	check(!li.masked && li.enabled,
+	      "killed client: the last release re-armed %s (LINE_INFO masked=%u)", name, li.masked);
+	inject(intid);
+	got = read_one(fd, &ev2, 1000);
+	check(got && ev2.line == line && ev2.seqno == ev.seqno + 1,
+	      "killed client: a new opener gets the next interrupt without ENABLE (seqno %u)",
+	      got ? ev2.seqno : 0);
+	set_line(fd, line, 1);
+	close(fd);
 	return 0;
 }
 
@@ -546,6 +612,8 @@ int main(int argc, char **argv)
 		return case_inject(NUM(0), NUM(1), NUM(2), ARG(3));
 	if (!strcmp(cs, "readers"))
 		return case_readers(dev, NUM(0)), failures != 0;
+	if (!strcmp(cs, "killed"))
+		return case_killed(dev, ARG(0), NUM(1)), failures != 0;
 	if (!strcmp(cs, "nonblock"))
 		return case_nonblock(dev), failures != 0;
 	if (!strcmp(cs, "storm"))
