@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT OR Apache-2.0
-# Checks the files in systemd/: `systemd-analyze verify` on the unit (any warning fails: verify
-# exits 0 on unknown keys), and the sysusers/tmpfiles files applied to a scratch root.
+# Checks the files in systemd/: `systemd-analyze verify` on the unit as installed (any warning
+# fails: verify exits 0 on unknown keys), `systemd-analyze security --offline` on it (prints the
+# exposure figure, fails above 2.5), and the sysusers/tmpfiles files applied to a scratch root.
 set -uo pipefail
 # shellcheck source=scripts/lib.sh
 . "$(dirname "$0")/../lib.sh"
@@ -18,22 +19,51 @@ fi
 scratch=$(mktemp -d)
 trap 'rm -rf "$scratch"' EXIT
 
-# verify resolves ExecStart: point it at an executable that exists here.
-sed 's#^ExecStart=/usr/bin/uvdar-hps #ExecStart=/bin/true #' systemd/uvdar-hps.service \
-	>"$scratch/uvdar-hps.service"
-if out=$(systemd-analyze verify "$scratch/uvdar-hps.service" 2>&1) && [ -z "$out" ]; then
-	ok "systemd-analyze verify uvdar-hps.service"
+# The unit as installed: a root with the unit in /usr/lib/systemd/system, the daemon binary at
+# its ExecStart path (the armv7 board build of step 11 if there, else the host build), /bin/kill
+# for ExecReload and the host's own units (sysinit.target and the rest the unit depends on).
+inst="$scratch/installed"
+mkdir -p "$inst/usr/lib/systemd" "$inst/usr/bin" "$inst/bin" "$inst/etc"
+cp -a /usr/lib/systemd/system "$inst/usr/lib/systemd/"
+cp systemd/uvdar-hps.service "$inst/usr/lib/systemd/system/"
+cp /bin/kill "$inst/bin/"
+bin=target/armv7-unknown-linux-gnueabihf/release/uvdar-hps
+[ -x "$bin" ] || bin=target/debug/uvdar-hps
+[ -x "$bin" ] || cargo build -q --locked -p uvdar-hps
+if cp "$bin" "$inst/usr/bin/uvdar-hps"; then
+	echo "installed $bin as /usr/bin/uvdar-hps"
+fi
+if out=$(systemd-analyze verify --root="$inst" uvdar-hps.service 2>&1) && [ -z "$out" ]; then
+	ok "systemd-analyze verify --root (unit and binary installed) uvdar-hps.service"
 else
 	echo "$out"
 	bad "systemd-analyze verify uvdar-hps.service"
 fi
-# The properties the issue asks for are really there.
+# The exposure figure (0.0 best .. 10.0 worst); the step fails above 2.5.
+sec=$(systemd-analyze security --offline=yes --root="$inst" uvdar-hps.service 2>&1)
+grep -E '^✗' <<<"$sec"
+exposure=$(sed -n 's/.*Overall exposure level for uvdar-hps.service: \([0-9.]*\).*/\1/p' <<<"$sec")
+echo "figure: systemd-analyze security --offline=yes exposure of uvdar-hps.service: ${exposure:-?}"
+if [ -n "$exposure" ] && awk -v e="$exposure" 'BEGIN { exit !(e <= 2.5) }'; then
+	ok "exposure $exposure <= 2.5"
+else
+	echo "$sec"
+	bad "exposure ${exposure:-unknown} above 2.5"
+fi
+# The properties the issues ask for are really there.
 for want in '^Type=notify$' '^WatchdogSec=' '^DeviceAllow=/dev/uvdar-irq' '^DeviceAllow=/dev/udmabuf0' \
-	'^DeviceAllow=/dev/mem' '^RuntimeDirectory=uvdar$'; do
+	'^RuntimeDirectory=uvdar$' '^SystemCallFilter=@system-service$' '^RestrictSUIDSGID=yes$' \
+	'^ProtectProc=invisible$' '^ProcSubset=pid$' '^UMask=0027$' '^CapabilityBoundingSet=$'; do
 	if grep -qE "$want" systemd/uvdar-hps.service; then ok "unit has $want"; else bad "unit lacks $want"; fi
 done
+# No /dev/mem and no raw I/O by default (the opt-in fallback is a drop-in, see the unit).
+if grep -qE '^(DeviceAllow=/dev/mem|[A-Za-z]*Capabilit.*CAP_SYS_RAWIO)' systemd/uvdar-hps.service; then
+	bad "unit grants /dev/mem or CAP_SYS_RAWIO"
+else
+	ok "unit grants neither /dev/mem nor CAP_SYS_RAWIO"
+fi
 if grep -qE '^PrivateDevices=yes' systemd/uvdar-hps.service; then
-	bad "unit must not use PrivateDevices=yes (hides /dev/mem)"
+	bad "unit must not use PrivateDevices=yes (hides the device nodes)"
 else
 	ok "no PrivateDevices"
 fi
