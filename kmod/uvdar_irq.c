@@ -528,7 +528,7 @@ static const struct file_operations uvdar_irq_fops = {
 	.unlocked_ioctl = uvdar_irq_ioctl,
 	.compat_ioctl = compat_ptr_ioctl,
 	.mmap = uvdar_irq_mmap,
-	/* No .llseek: nonseekable_open() makes lseek() fail with ESPIPE (no_llseek is gone in 6.12). */
+	/* No .llseek (no_llseek is gone in 6.12): nonseekable_open() gives ESPIPE. */
 };
 
 /* Last devm action: drops the bound device's reference once the IRQs are freed. */

@@ -6,7 +6,7 @@
 #   INTID_DET (level lines "frame", "detections" of /dev/uvdar-irq), INTID_EDGE
 #   (edge line of /dev/uvdar-edge), LINES, EDGE_LINES (expected LINE_INFO tables),
 #   QMP (1: the host pulses PL061 line 3 when asked), WIN0 and WIN0_LAST (physical addresses of
-#   the first and last word of /dev/uvdar-irq's window 0).
+#   the first and last word of /dev/uvdar-irq's window 0), STORM (injections of the storm case).
 # Each check prints "ok: ..." or "FAIL: ..."; the status is 1 if any failed.
 # shellcheck disable=SC1091 # written into the initramfs by kmod/test/run
 . /etc/uvt.conf
@@ -62,7 +62,7 @@ uvt_run edge /dev/uvdar-edge edge "$INTID_EDGE"
 uvt_run readers /dev/uvdar-irq "$INTID_FRAME"
 uvt_run nonblock /dev/uvdar-irq
 uvt_run short /dev/uvdar-edge edge "$INTID_EDGE"
-uvt_run storm /dev/uvdar-edge "$INTID_EDGE" 100000
+uvt_run storm /dev/uvdar-edge "$INTID_EDGE" "${STORM:-100000}"
 uvt_run mmap /dev/uvdar-irq
 
 # --- the project's Rust IrqDevice (static armv7) against the real module

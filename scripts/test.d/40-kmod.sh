@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT OR Apache-2.0
-# kmod/: the module builds against Debian's armmp headers with W=1 and no warning, sparse (C=2,
+# kmod/: the module builds against Debian's armmp headers with W=1 and no warning (and against
+# Debian 12's rt-armmp and Debian 13's 6.12 armmp headers, scripts/setup.d/21), sparse (C=2,
 # every file checked) reports nothing, checkpatch --strict is clean, the armhf modpost kept the
 # OF alias, and the uapi header compiles on its own for the host and for armhf user space.
 set -uo pipefail
@@ -67,8 +68,29 @@ for cc in gcc arm-linux-gnueabihf-gcc; do
 		bad "uapi header with $cc"
 	fi
 done
-if shellcheck test/run test/guest.sh test/checks.sh test/init "$REPO/scripts/setup.d/20-kernel.sh"; then
-	ok "shellcheck clean (kmod/test scripts, 20-kernel.sh)"
+# The other two kernels of kmod/test/run: W=1 build without warning, their vermagic, the alias.
+for k in rt 6.12; do
+	kl=$LAB/kernel-$k
+	if [ ! -f "$kl/kmake.conf" ]; then
+		bad "kernel lab $kl missing: run scripts/setup.d/21-kernels-more.sh"
+		continue
+	fi
+	krel=$(cat "$kl/release")
+	make clean KLAB="$kl" > /dev/null 2>&1
+	if make W=1 KLAB="$kl" > "$K/build-$k.log" 2>&1 && ! grep -qiE 'warning|error' "$K/build-$k.log" &&
+		mi=$(strings uvdar_irq.ko) && grep -q "^vermagic=$krel SMP" <<< "$mi" &&
+		grep -qx 'alias=of:N\*T\*Cuvdar,uvdar-irq' <<< "$mi"; then
+		ok "W=1 build for $krel, no warning, vermagic and OF alias right"
+	else
+		cat "$K/build-$k.log"
+		bad "build for $krel"
+	fi
+done
+make clean KLAB="$LAB/kernel-6.12" > /dev/null 2>&1
+make > /dev/null 2>&1 || bad "rebuild for $(cat "$LAB/kernel/release")"
+if shellcheck test/run test/guest.sh test/checks.sh test/init "$REPO/scripts/setup.d/20-kernel.sh" \
+	"$REPO/scripts/setup.d/21-kernels-more.sh" "$REPO/scripts/test.d/41-kmod-qemu.sh"; then
+	ok "shellcheck clean (kmod/test scripts, 20-kernel.sh, 21-kernels-more.sh, 41-kmod-qemu.sh)"
 else
 	bad "shellcheck"
 fi
