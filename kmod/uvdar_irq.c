@@ -84,7 +84,8 @@ struct uvdar_irq_window {
  * @ref: one reference for the bound device, one per open file
  * @misc: the character device
  * @lock: protects @readers, @gone and each line's @masked, @seqno, @masks
- * @ctl_lock: serialises enable/disable against each other and against unbind
+ * @ctl_lock: serialises enable/disable against each other, against unbind, and
+ *	the last release's re-arm against new openers
  * @wait: woken when records are queued and when the device goes away
  * @readers: the open files' queues
  * @gone: the device was unbound; no interrupt is requested any more
@@ -208,9 +209,12 @@ static int uvdar_irq_open(struct inode *inode, struct file *file)
 	rd->udev = udev;
 	kref_get(&udev->ref);
 
+	/* ctl_lock: a last release's re-arm of masked lines never overlaps a new opener. */
+	mutex_lock(&udev->ctl_lock);
 	spin_lock_irq(&udev->lock);
 	list_add_tail(&rd->node, &udev->readers);
 	spin_unlock_irq(&udev->lock);
+	mutex_unlock(&udev->ctl_lock);
 
 	file->private_data = rd;
 	return nonseekable_open(inode, file);
