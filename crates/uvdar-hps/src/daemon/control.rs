@@ -136,7 +136,10 @@ impl<B: Backend> Daemon<B> {
         if !self.recording().is_active() {
             return Err(ControlError::unavailable("not recording"));
         }
-        let files = self.recording().stop().map_err(ControlError::failed)?;
+        let files = self
+            .recording()
+            .stop()
+            .map_err(|e| ControlError::failed(crate::error::chain(&e)))?;
         let files: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
         Ok(json!({ "files": files }))
     }
@@ -150,7 +153,9 @@ impl<B: Backend> Daemon<B> {
         };
         let rec = self.opts.config.recording.clone();
         let queue = self.opts.config.pipeline.recorder_queue;
-        self.recording().start(dir, &rec, queue, &info)
+        self.recording()
+            .start(dir, &rec, queue, &info)
+            .map_err(|e| crate::error::chain(&e))
     }
 
     fn cmd_grab(

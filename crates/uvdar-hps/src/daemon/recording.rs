@@ -22,6 +22,23 @@ use crate::config::RecordingConfig;
 use crate::status::{RecordingStatus, Status};
 use crate::thresholds::Thresholds;
 
+/// Why a recording could not start or stop.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordingError {
+    /// A session is open.
+    #[error("already recording to {}", .0.display())]
+    AlreadyRecording(PathBuf),
+    /// No session is open.
+    #[error("not recording")]
+    NotRecording,
+    /// The configured compression is not one the recorder knows.
+    #[error("unknown compression {0:?}")]
+    UnknownCompression(String),
+    /// The recorder refused to start or did not finish cleanly.
+    #[error("recorder")]
+    Recorder(#[from] uvdar_record::RecordError),
+}
+
 /// The recording sink's name.
 pub const NAME: &str = "recording";
 
@@ -72,17 +89,17 @@ impl Recording {
         settings: &RecordingConfig,
         queue: usize,
         info: &SessionInfo,
-    ) -> Result<PathBuf, String> {
+    ) -> Result<PathBuf, RecordingError> {
         if let Some(h) = &self.handle {
             if matches!(h.state(), RecorderState::Recording { .. }) {
-                return Err(format!("already recording to {}", h.first_file().display()));
+                return Err(RecordingError::AlreadyRecording(h.first_file().to_owned()));
             }
             // The recorder stopped by itself (free space, write error): close it first.
             self.stop()?;
         }
         let mut config = RecorderConfig::new(dir);
         config.writer.compression = Compression::parse(&settings.compression)
-            .ok_or_else(|| format!("unknown compression {}", settings.compression))?;
+            .ok_or_else(|| RecordingError::UnknownCompression(settings.compression.clone()))?;
         // The sink picks the images (`wants_image`); the writer keeps all it is given.
         config.writer.image_every = 1;
         config.rotate_bytes = (settings.rotate_mib > 0).then_some(settings.rotate_mib << 20);
@@ -98,7 +115,7 @@ impl Recording {
             scene_seed: info.scene_seed,
             extra: [("clock".to_owned(), CLOCK_NOTE.to_owned())].into(),
         };
-        let handle = RecorderHandle::spawn(config, meta).map_err(|e| e.to_string())?;
+        let handle = RecorderHandle::spawn(config, meta)?;
         let file = handle.first_file().to_owned();
         tracing::info!(file = %file.display(), "recording started");
         self.last_file = Some(file.clone());
@@ -110,9 +127,9 @@ impl Recording {
     }
 
     /// Finish the session; returns the files written.
-    pub fn stop(&mut self) -> Result<Vec<PathBuf>, String> {
+    pub fn stop(&mut self) -> Result<Vec<PathBuf>, RecordingError> {
         let Some(h) = self.handle.take() else {
-            return Err("not recording".into());
+            return Err(RecordingError::NotRecording);
         };
         self.dropped_before += h.dropped();
         match h.stop() {
@@ -129,8 +146,8 @@ impl Recording {
                 Ok(summary.files)
             }
             Err(e) => {
-                self.reason = Some(e.to_string());
-                Err(e.to_string())
+                self.reason = Some(crate::error::chain(&e));
+                Err(e.into())
             }
         }
     }
