@@ -171,9 +171,10 @@ mod tests {
     use super::*;
     use crate::gen::{frame_copy, CopyOptions};
 
+    const FRAME: u64 = fpga_regs::map::FRAME_BYTES as u64;
     const BRAM: PhysRange = PhysRange {
-        base: 0xC000_0000,
-        len: 752 * 480,
+        base: fpga_regs::map::FRAME_BRAM.base,
+        len: FRAME,
     };
 
     #[test]
@@ -182,7 +183,7 @@ mod tests {
         let code = frame_copy(0xC000_0000, dst, &CopyOptions::default()).unwrap();
         let slot = PhysRange {
             base: u64::from(dst),
-            len: 752 * 480,
+            len: FRAME,
         };
         let f = verify_program(&code, 0x3100_0000, &Config::cyclone_v(), BRAM, slot).unwrap();
         assert_eq!(f.reads, Some(BRAM));
@@ -194,7 +195,7 @@ mod tests {
         let code = frame_copy(0xC000_0000, 0x3000_0100, &CopyOptions::default()).unwrap();
         let slot = PhysRange {
             base: 0x3000_0000,
-            len: 752 * 480,
+            len: FRAME,
         };
         let e = verify_program(&code, 0x3100_0000, &Config::cyclone_v(), BRAM, slot).unwrap_err();
         assert!(
