@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! Counting what is lost, two processes: `uvdar-hps twin --devroot DIR` at 60 FPS and
 //! `uvdar-hps run --devroot DIR`. The daemon is stopped (SIGSTOP) for 2 s while the twin goes on;
-//! the interrupt records that queue up meanwhile all read the newest detection slot. Afterwards
+//! its level lines stay masked after their last record, so no records queue up. Afterwards
 //! every FPGA frame number is either a processed frame or a counted gap, each lost frame is
 //! counted once in `dropped_frames`, and every processed frame's image is either stored or
 //! counted under one cause.
@@ -120,7 +120,14 @@ mod tests {
             gaps <= numbers,
             "no loss counted twice: {gaps} of {numbers}"
         );
-        assert!(d("stale_records") > 0, "records that queued up are stale");
+        // Level lines (the board's, and the twin's since issue 18): a line is masked after its
+        // record until the daemon re-arms it, so nothing queues up while it is stopped, and a
+        // re-fire for a frame already serviced is not serviced again (hw/mod.rs).
+        assert_eq!(
+            d("stale_records"),
+            0,
+            "no records queue up behind a masked line"
+        );
         assert_eq!(
             images(&after) - images(&before),
             d("frames"),
