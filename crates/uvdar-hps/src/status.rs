@@ -124,8 +124,8 @@ pub struct Status {
     /// `replay`); each such frame is counted once.
     #[serde(default)]
     pub images_missed: BTreeMap<String, u64>,
-    /// Detection records of a frame already processed (they queue up while the daemon is
-    /// stopped and read the newest slot): neither frames nor losses.
+    /// Detection records of a frame already processed (each record reads the newest slot):
+    /// neither frames nor losses.
     #[serde(default)]
     pub stale_records: u64,
     /// Every output of the pipeline by name: frames offered and dropped (its queue was full).
