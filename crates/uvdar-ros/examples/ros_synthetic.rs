@@ -47,6 +47,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let period = Duration::from_secs_f64(1.0 / hz);
     let mut next_status = t0;
     let mut frame: u64 = 0;
+    let (mut points_ns, mut image_ns, mut images) = (0u128, 0u128, 0u128);
     loop {
         let now = Instant::now();
         if stop.load(std::sync::atomic::Ordering::SeqCst)
@@ -62,6 +63,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .collect();
         #[allow(clippy::cast_precision_loss)]
         let sun = [((frame % 700) as f64, 5.0)];
+        let o0 = Instant::now();
         ros.offer_markers(stamp, &markers, &sun);
         let blinkers: Vec<(f64, f64, f64)> = markers
             .iter()
@@ -70,7 +72,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .collect();
         #[allow(clippy::cast_possible_truncation)]
         ros.offer_blinkers(stamp, &blinkers, hz as f32);
-        ros.offer_image(stamp, &image, 752, 480);
+        points_ns += o0.elapsed().as_nanos();
+        let o1 = Instant::now();
+        if ros.offer_image(stamp, &image, 752, 480) {
+            image_ns += o1.elapsed().as_nanos();
+            images += 1;
+        }
         frame += 1;
         if now >= next_status {
             println!("{}", serde_json::to_string(&ros.status())?);
@@ -83,11 +90,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let st = ros.status();
     println!("{}", serde_json::to_string(&st)?);
-    #[allow(clippy::cast_precision_loss)]
-    let per = st.offer_ns as f64 / st.offers.max(1) as f64;
+    let per_frame = points_ns / u128::from(frame.max(1));
+    let per_image = image_ns / images.max(1);
+    let build = if cfg!(debug_assertions) {
+        "debug"
+    } else {
+        "release"
+    };
     eprintln!(
-        "ros_synthetic: {frame} frames, offer cost {per:.0} ns per call (host), {} offers",
-        st.offers
+        "ros_synthetic: {frame} frames, offer cost per frame (markers + sun + blinkers + frame rate) {per_frame} ns, per image {per_image} ns ({images} images; host, {build} build)"
     );
     let t = Instant::now();
     ros.shutdown();
