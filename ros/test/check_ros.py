@@ -369,8 +369,8 @@ def synthetic(binary):
                                                             for t, _ in names.values()))
         with open(os.path.join(WORK, "publisher.err")) as f:
             for line in f:
-                if "offer cost" in line:
-                    print("bench: " + line.strip().replace("ros_synthetic: ", "ros sink "), flush=True)
+                if "sink CPU" in line:
+                    print("bench: " + line.strip().replace("ros_synthetic: ", ""), flush=True)
     finally:
         if pub.proc.poll() is None:
             pub.proc.kill()

@@ -21,6 +21,24 @@ fn wall_ns() -> u64 {
         .unwrap_or(0)
 }
 
+/// CPU time of the calling thread (ns): the sink's own cost, without preemption.
+fn thread_cpu_ns() -> u64 {
+    nix::time::clock_gettime(nix::time::ClockId::CLOCK_THREAD_CPUTIME_ID).map_or(0, |t| {
+        u64::try_from(t.tv_sec()).unwrap_or(0) * 1_000_000_000
+            + u64::try_from(t.tv_nsec()).unwrap_or(0)
+    })
+}
+
+fn percentiles(v: &mut [u64]) -> (u64, u64) {
+    v.sort_unstable();
+    let at = |p: usize| {
+        v.get((v.len() * p / 100).min(v.len().saturating_sub(1)))
+            .copied()
+            .unwrap_or(0)
+    };
+    (at(50), at(99))
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     let master = args
@@ -47,7 +65,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let period = Duration::from_secs_f64(1.0 / hz);
     let mut next_status = t0;
     let mut frame: u64 = 0;
-    let (mut points_ns, mut image_ns, mut images) = (0u128, 0u128, 0u128);
+    let (mut points_cpu, mut image_cpu): (Vec<u64>, Vec<u64>) = (Vec::new(), Vec::new());
     loop {
         let now = Instant::now();
         if stop.load(std::sync::atomic::Ordering::SeqCst)
@@ -63,7 +81,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .collect();
         #[allow(clippy::cast_precision_loss)]
         let sun = [((frame % 700) as f64, 5.0)];
-        let o0 = Instant::now();
+        let o0 = thread_cpu_ns();
         ros.offer_markers(stamp, &markers, &sun);
         let blinkers: Vec<(f64, f64, f64)> = markers
             .iter()
@@ -72,11 +90,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .collect();
         #[allow(clippy::cast_possible_truncation)]
         ros.offer_blinkers(stamp, &blinkers, hz as f32);
-        points_ns += o0.elapsed().as_nanos();
-        let o1 = Instant::now();
+        points_cpu.push(thread_cpu_ns() - o0);
+        let o1 = thread_cpu_ns();
         if ros.offer_image(stamp, &image, 752, 480) {
-            image_ns += o1.elapsed().as_nanos();
-            images += 1;
+            image_cpu.push(thread_cpu_ns() - o1);
         }
         frame += 1;
         if now >= next_status {
@@ -90,15 +107,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let st = ros.status();
     println!("{}", serde_json::to_string(&st)?);
-    let per_frame = points_ns / u128::from(frame.max(1));
-    let per_image = image_ns / images.max(1);
     let build = if cfg!(debug_assertions) {
         "debug"
     } else {
         "release"
     };
+    let (p50, p99) = percentiles(&mut points_cpu);
+    let (i50, i99) = percentiles(&mut image_cpu);
     eprintln!(
-        "ros_synthetic: {frame} frames, offer cost per frame (markers + sun + blinkers + frame rate) {per_frame} ns, per image {per_image} ns ({images} images; host, {build} build)"
+        "ros_synthetic: {frame} frames; ROS sink CPU per frame (markers + sun + blinkers + frame rate, thread CPU time): p50 {p50} ns, p99 {p99} ns; per image p50 {i50} ns, p99 {i99} ns ({} images; host, {build} build)",
+        image_cpu.len()
     );
     let t = Instant::now();
     ros.shutdown();
