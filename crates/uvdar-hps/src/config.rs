@@ -47,6 +47,15 @@ pub enum ConfigError {
         /// Why it is refused.
         reason: &'static str,
     },
+    /// The `[ros]` section is not acceptable.
+    #[error("{path}")]
+    Ros {
+        /// The file (or `<string>`).
+        path: PathBuf,
+        /// What is wrong.
+        #[source]
+        source: RosSectionError,
+    },
 }
 
 /// The whole configuration.
@@ -69,6 +78,125 @@ pub struct Config {
     pub pipeline: PipelineConfig,
     /// The MT9V034 camera's control interface.
     pub camera: CameraConfig,
+    /// ROS 1 output to the flight computer (docs/ros.md).
+    pub ros: RosSection,
+}
+
+/// `[ros]`: the ROS 1 publisher (a drop-in for uvdar_core's blink processor, docs/ros.md).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RosSection {
+    /// Publish to the flight computer's ROS (also enabled by `--ros-master`).
+    pub enabled: bool,
+    /// The flight computer's master, `http://host:port/`.
+    pub master_uri: String,
+    /// The UAV's name: the topics are `/<uav_name>/uvdar/...`.
+    pub uav_name: String,
+    /// The node's global name; empty: `/<uav_name>/uvdar_hps`.
+    pub node_name: String,
+    /// The host written into the node's URIs (ROS_IP / ROS_HOSTNAME semantics): the board's
+    /// address on the link to the flight computer, or a name the flight computer resolves.
+    pub advertise: String,
+    /// The address the node listens on; empty: `advertise` (resolved). Never 0.0.0.0.
+    pub bind: String,
+    /// Slave-API (XML-RPC) port; 0: any free port.
+    pub xmlrpc_port: u16,
+    /// TCPROS port; 0: any free port.
+    pub tcpros_port: u16,
+    /// Camera images per second on `image_topic`; 0: the image topic is off.
+    pub image_hz: f64,
+    /// Topic of the blinkers; empty: `/<uav_name>/uvdar/blinkers_seen`.
+    pub blinkers_topic: String,
+    /// Topic of the frame-rate estimate; empty: `/<uav_name>/uvdar/estimated_framerate`.
+    pub framerate_topic: String,
+    /// Topic of the per-frame markers.
+    pub markers_topic: String,
+    /// Topic of the per-frame sun points.
+    pub sun_pts_topic: String,
+    /// Topic of the camera images.
+    pub image_topic: String,
+}
+
+impl Default for RosSection {
+    fn default() -> Self {
+        let t = uvdar_ros::RosTopics::defaults("uav1");
+        Self {
+            enabled: false,
+            master_uri: "http://127.0.0.1:11311/".into(),
+            uav_name: "uav1".into(),
+            node_name: String::new(),
+            advertise: "127.0.0.1".into(),
+            bind: String::new(),
+            xmlrpc_port: 0,
+            tcpros_port: 0,
+            image_hz: 0.0,
+            blinkers_topic: String::new(),
+            framerate_topic: String::new(),
+            markers_topic: t.markers,
+            sun_pts_topic: t.sun_pts,
+            image_topic: t.image,
+        }
+    }
+}
+
+impl RosSection {
+    /// Checks the names, addresses and rates (whether or not the section is enabled).
+    pub fn validate(&self) -> Result<(), RosSectionError> {
+        // The sensor's size only enters the messages.
+        self.to_ros_config(1, 1).map(|_| ())
+    }
+
+    /// The node's settings for a `width`×`height` sensor, validated (names, addresses, rates).
+    pub fn to_ros_config(
+        &self,
+        width: u32,
+        height: u32,
+    ) -> Result<uvdar_ros::RosConfig, RosSectionError> {
+        if !uvdar_ros::config::is_uav_name(&self.uav_name) {
+            return Err(RosSectionError::Ros(uvdar_ros::ConfigError::UavName(
+                self.uav_name.clone(),
+            )));
+        }
+        let mut c = uvdar_ros::RosConfig::new(&self.master_uri, &self.uav_name, width, height);
+        if !self.node_name.is_empty() {
+            c.node_name.clone_from(&self.node_name);
+        }
+        c.advertise.clone_from(&self.advertise);
+        if !self.bind.is_empty() {
+            c.bind = Some(
+                self.bind
+                    .parse()
+                    .map_err(|_| RosSectionError::Bind(self.bind.clone()))?,
+            );
+        }
+        c.xmlrpc_port = self.xmlrpc_port;
+        c.tcpros_port = self.tcpros_port;
+        c.image_hz = self.image_hz;
+        for (dst, src) in [
+            (&mut c.topics.blinkers, &self.blinkers_topic),
+            (&mut c.topics.framerate, &self.framerate_topic),
+            (&mut c.topics.markers, &self.markers_topic),
+            (&mut c.topics.sun_pts, &self.sun_pts_topic),
+            (&mut c.topics.image, &self.image_topic),
+        ] {
+            if !src.is_empty() {
+                dst.clone_from(src);
+            }
+        }
+        c.validate()?;
+        Ok(c)
+    }
+}
+
+/// Why the `[ros]` section is not acceptable.
+#[derive(Debug, thiserror::Error)]
+pub enum RosSectionError {
+    /// `bind` is not an IP address.
+    #[error("ros.bind = {0:?} is not an IP address")]
+    Bind(String),
+    /// A setting the node refuses.
+    #[error("[ros]")]
+    Ros(#[from] uvdar_ros::ConfigError),
 }
 
 /// The MT9V034 on `device.i2c`.
@@ -390,6 +518,13 @@ impl Config {
                 "must be at least 20 (one frame is 16.7 ms)",
             ));
         }
+        // The sensor's size only enters the messages; the names and addresses are what is checked.
+        self.ros
+            .to_ros_config(1, 1)
+            .map_err(|source| ConfigError::Ros {
+                path: path.to_owned(),
+                source,
+            })?;
         if self.camera.address > 0x7F {
             return Err(invalid(
                 "camera.address",
@@ -466,6 +601,39 @@ mod tests {
         assert!(e.to_string().contains("tracker.pitch_steps"), "{e}");
         let e = parse("[pipeline]\nring_slots = 1\n").unwrap_err();
         assert!(e.to_string().contains("pipeline.ring_slots"), "{e}");
+    }
+
+    #[test]
+    fn ros_section_is_validated() {
+        let c = parse(
+            "[ros]\nenabled = true\nmaster_uri = \"http://10.0.0.1:11311/\"\nuav_name = \"uav3\"\n",
+        )
+        .unwrap();
+        let r = c.ros.to_ros_config(752, 480).unwrap();
+        assert_eq!(r.topics.blinkers, "/uav3/uvdar/blinkers_seen");
+        assert_eq!(r.node_name, "/uav3/uvdar_hps");
+        for (text, what) in [
+            ("[ros]\nmaster_uri = \"10.0.0.1\"\n", "master_uri"),
+            ("[ros]\nuav_name = \"uav 3\"\n", "uav_name"),
+            ("[ros]\nbind = \"0.0.0.0\"\n", "every interface"),
+            ("[ros]\nbind = \"board\"\n", "ros.bind"),
+            ("[ros]\nmarkers_topic = \"markers\"\n", "markers topic"),
+            ("[ros]\nimage_hz = 100.0\n", "image_hz"),
+        ] {
+            let e = parse(text).unwrap_err();
+            let chain = format!(
+                "{e}: {}",
+                std::error::Error::source(&e)
+                    .map(|s| {
+                        let inner = std::error::Error::source(s)
+                            .map(ToString::to_string)
+                            .unwrap_or_default();
+                        format!("{s}: {inner}")
+                    })
+                    .unwrap_or_default()
+            );
+            assert!(chain.contains(what), "{text}: {chain}");
+        }
     }
 
     #[test]
