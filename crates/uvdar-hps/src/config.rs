@@ -140,6 +140,14 @@ impl Default for RosSection {
 }
 
 impl RosSection {
+    /// `--ros-master URI --uav-name NAME`: enabled with that master and UAV name, validated.
+    pub fn enable(&mut self, master_uri: &str, uav_name: &str) -> Result<(), RosSectionError> {
+        self.enabled = true;
+        self.master_uri = master_uri.to_owned();
+        self.uav_name = uav_name.to_owned();
+        self.validate()
+    }
+
     /// Checks the names, addresses and rates (whether or not the section is enabled).
     pub fn validate(&self) -> Result<(), RosSectionError> {
         // The sensor's size only enters the messages.

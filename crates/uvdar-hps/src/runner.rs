@@ -105,6 +105,7 @@ pub fn prepare(setup: Setup, target: Target) -> Result<Prepared, CliError> {
     let backend = HwBackend::open(&paths, setup.config.pipeline.ring_slots)
         .map_err(|e| CliError::failure(format!("start-up refused: {e}")))?;
     let opts = Options {
+        sequences: engine.sequences(),
         config: setup.config,
         config_path: setup.config_path,
         control_socket: setup.socket,

@@ -441,6 +441,22 @@ impl RosPublisher {
         self.account(t0);
     }
 
+    /// Whether [`RosPublisher::offer_image`] would take an image now: the image topic is on, has
+    /// a subscriber and the `image_hz` period has passed. Lets the caller skip copying images.
+    pub fn image_due(&self) -> bool {
+        let hz = self.shared.cfg.image_hz;
+        if hz <= 0.0 || !self.shared.topics[T_IMAGE].has_subscribers() {
+            return false;
+        }
+        let period = Duration::from_secs_f64(0.95 / hz);
+        lock(&self.shared.last_image).is_none_or(|l| l.elapsed() >= period)
+    }
+
+    /// The sensor size the point messages carry (`image_width`, `image_height`).
+    pub fn image_size(&self) -> (u32, u32) {
+        (self.shared.cfg.image_width, self.shared.cfg.image_height)
+    }
+
     /// A mono8 camera image (`width`×`height` bytes, row-major), published at most `image_hz`
     /// times per second; other calls return at once without copying. Returns whether it was
     /// queued.

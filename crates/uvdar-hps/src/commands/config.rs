@@ -35,19 +35,7 @@ pub fn run(args: ConfigArgs) -> CliResult {
             Err(e @ crate::config::ConfigError::Read { .. }) => {
                 Err(CliError::failure(e.to_string()))
             }
-            Err(e) => Err(CliError::bad_data(with_sources(&e))),
+            Err(e) => Err(CliError::bad_data(crate::error::chain(&e))),
         },
     }
-}
-
-/// The error and its sources, `: `-separated (the `[ros]` errors keep their detail in sources).
-fn with_sources(e: &dyn std::error::Error) -> String {
-    let mut s = e.to_string();
-    let mut src = e.source();
-    while let Some(inner) = src {
-        s.push_str(": ");
-        s.push_str(&inner.to_string());
-        src = inner.source();
-    }
-    s
 }

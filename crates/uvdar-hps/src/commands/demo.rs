@@ -34,6 +34,12 @@ pub struct DemoArgs {
     /// Exit with code 5 when the id recall is below this (0–1).
     #[arg(long)]
     pub min_recall: Option<f64>,
+    /// Publish to the flight computer's ROS 1 master at URI (enables `[ros]`, docs/ros.md).
+    #[arg(long, value_name = "URI")]
+    pub ros_master: Option<String>,
+    /// The UAV's name in the ROS topics (`/<NAME>/uvdar/blinkers_seen`), with --ros-master.
+    #[arg(long, value_name = "NAME", default_value = "uav1")]
+    pub uav_name: String,
 }
 
 /// Run the subcommand.
@@ -56,6 +62,12 @@ pub fn run(args: DemoArgs) -> CliResult {
     let mut config = Config::default();
     config.recording.autostart = true;
     config.recording.directory = std::path::absolute(&args.out).unwrap_or(args.out.clone());
+    if let Some(uri) = &args.ros_master {
+        config
+            .ros
+            .enable(uri, &args.uav_name)
+            .map_err(|e| CliError::usage(crate::error::chain(&e)))?;
+    }
     let (tx, rx) = mpsc::channel::<Arc<ProcessedFrame>>();
     let setup = Setup {
         config,

@@ -36,6 +36,12 @@ pub struct RunArgs {
     /// Control socket (overrides control.socket).
     #[arg(long, value_name = "PATH")]
     pub control_socket: Option<PathBuf>,
+    /// Publish to the flight computer's ROS 1 master at URI (enables `[ros]`, docs/ros.md).
+    #[arg(long, value_name = "URI")]
+    pub ros_master: Option<String>,
+    /// The UAV's name in the ROS topics (`/<NAME>/uvdar/blinkers_seen`), with --ros-master.
+    #[arg(long, value_name = "NAME", default_value = "uav1")]
+    pub uav_name: String,
 }
 
 /// Run the subcommand.
@@ -62,6 +68,12 @@ pub fn run(args: RunArgs) -> CliResult {
     let mut config = runner::load_config(config_path.as_deref())?;
     if let Some(dir) = args.recordings {
         config.recording.directory = dir;
+    }
+    if let Some(uri) = &args.ros_master {
+        config
+            .ros
+            .enable(uri, &args.uav_name)
+            .map_err(|e| CliError::usage(crate::error::chain(&e)))?;
     }
     let socket = args
         .control_socket

@@ -11,6 +11,7 @@ pub struct Ht4dEngine {
     tracker: Tracker,
     feeder: TimingFeeder,
     points: Vec<Point>,
+    sequences: usize,
 }
 
 impl std::fmt::Debug for Ht4dEngine {
@@ -46,12 +47,19 @@ impl Ht4dEngine {
             allowed_ber_per_seq: narrow("allowed_ber_per_seq", cfg.allowed_ber_per_seq)?,
             ..Params::default()
         };
+        let count = sequences.len();
         let config = ht4d::Config::new(params, sequences).map_err(|e| format!("tracker: {e}"))?;
         Ok(Self {
             tracker: Tracker::new(config),
             feeder: TimingFeeder::new(),
             points: Vec::new(),
+            sequences: count,
         })
+    }
+
+    /// Number of blink sequences it matches (ids are `0..sequences`).
+    pub fn sequences(&self) -> usize {
+        self.sequences
     }
 
     /// Bytes of tracker state.

@@ -26,6 +26,7 @@ pub mod pipeline;
 mod play;
 pub mod recording;
 pub mod sink;
+pub mod sink_ros;
 pub mod tracker;
 
 use std::io;
@@ -127,6 +128,15 @@ impl<B: Backend> Daemon<B> {
         let mut pipeline = Pipeline::new(&opts.config, engine, wake, opts.truth.take(), now)?;
         let recording: Box<dyn Sink> = Box::new(Recording::default());
         let _ = pipeline.add_sink(recording);
+        if opts.config.ros.enabled {
+            let (w, h) = (fpga_regs::map::FRAME_WIDTH, fpga_regs::map::FRAME_HEIGHT);
+            let (w, h) = (
+                u32::try_from(w).unwrap_or(u32::MAX),
+                u32::try_from(h).unwrap_or(u32::MAX),
+            );
+            let ros = sink_ros::RosSink::new(&opts.config.ros, w, h, opts.sequences)?;
+            let _ = pipeline.add_sink(Box::new(ros));
+        }
         if let Some(tx) = opts.observer.take() {
             let sink = QueuedSink::forward("observer", OBSERVER_QUEUE, tx)?;
             let _ = pipeline.add_sink(Box::new(sink));

@@ -37,6 +37,9 @@ pub enum DaemonError {
     /// The pipeline could not be set up.
     #[error("pipeline")]
     Pipeline(#[from] PipelineError),
+    /// The ROS sink (`[ros] enabled`) could not start.
+    #[error("ROS output")]
+    Ros(#[from] super::sink_ros::RosSinkError),
 }
 
 /// How to run the daemon.
@@ -56,6 +59,8 @@ pub struct Options {
     pub truth: Option<TruthFn>,
     /// The twin's scene seed, for the recording metadata.
     pub scene_seed: Option<u64>,
+    /// Number of blink sequences HT4D matches (the ROS sink's value rule).
+    pub sequences: usize,
 }
 
 impl std::fmt::Debug for Options {
