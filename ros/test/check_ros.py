@@ -4,6 +4,9 @@
 repository's .msg files, rostopic.
 
     check_ros.py synthetic BIN     the uvdar-ros crate's example publisher (ros_synthetic)
+    check_ros.py daemon BIN OUT    `BIN run --twin --ros-master ...` (the daemon on the twin);
+                                   writes OUT/ros.json (messages received) and OUT/rec/*.mcap for
+                                   compare_mcap.py
 
 Runs with Debian's /usr/bin/python3 (rospy, genpy are Debian packages). Prints one line per
 check, the benchmark figures, and `N passed, M failed` last.
@@ -381,6 +384,130 @@ def synthetic(binary):
             pass
 
 
+def daemon_status(binary, sock):
+    out = subprocess.run([binary, "status", "--json", "--control-socket", sock], capture_output=True,
+                         text=True, timeout=10)
+    if out.returncode != 0:
+        return {}
+    try:
+        return json.loads(out.stdout)
+    except ValueError:
+        return {}
+
+
+def wait_daemon(binary, sock, pred, timeout):
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        st = daemon_status(binary, sock)
+        if st and pred(st):
+            return time.monotonic(), st
+        time.sleep(0.1)
+    return None, daemon_status(binary, sock)
+
+
+def daemon(binary, out_dir):
+    import rospy
+    from std_msgs.msg import Float32
+    from uvdar_core.msg import ImagePointsWithFloatStamped
+
+    port = free_port()
+    env = ros_env(port)
+    os.environ.update(env)
+    master = Master(port)
+    sock = os.path.join(WORK, "control.sock")
+    rec = os.path.join(out_dir, "rec")
+    os.makedirs(rec, exist_ok=True)
+    log = open(os.path.join(WORK, "daemon.log"), "w")
+    proc = subprocess.Popen([binary, "run", "--twin", "--ros-master", f"http://127.0.0.1:{port}/",
+                             "--uav-name", "uav4", "--control-socket", sock, "--recordings", rec],
+                            env=env, stdout=log, stderr=subprocess.STDOUT)
+    try:
+        t, st = wait_daemon(binary, sock, lambda s: s.get("state") == "running" and s.get("ros"), 30)
+        ros = st.get("ros") or {}
+        check("daemon, no master: running, status.ros is connecting", t and ros.get("state") == "connecting"
+              and "ros" in st.get("sinks", {}), json.dumps(ros.get("reason")))
+        t_up = master.start()
+        t, st = wait_daemon(binary, sock, lambda s: (s.get("ros") or {}).get("state") == "registered", 10)
+        check("daemon: registered within 5 s of the master's start", t and t - t_up < 5, f"{(t or 0) - t_up:.2f} s")
+
+        rospy.init_node("uvdar_ros_check_daemon", anonymous=True, disable_signals=True)
+        names = {
+            "blinkers": ("/uav4/uvdar/blinkers_seen", ImagePointsWithFloatStamped),
+            "framerate": ("/uav4/uvdar/estimated_framerate", Float32),
+            "markers": ("/uvdar_fpga/detector_node/markers", ImagePointsWithFloatStamped),
+            "sun": ("/uvdar_fpga/detector_node/sun_pts", ImagePointsWithFloatStamped),
+        }
+        subs = {}
+        for key, (topic, cls) in names.items():
+            c = Counter()
+            subs[key] = (rospy.Subscriber(topic, cls, c, queue_size=500), c)
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 10 and not all(c.msgs for _, c in subs.values()):
+            time.sleep(0.05)
+        check("daemon: typed subscriptions receive on every topic", all(c.msgs for _, c in subs.values()))
+        for _, c in subs.values():
+            with c.lock:
+                c.msgs.clear()
+                c.latency_ns.clear()
+        subprocess.run([binary, "record", "start", "--out", rec, "--control-socket", sock], check=True,
+                       capture_output=True, timeout=10)
+        w0 = time.monotonic()
+        time.sleep(6.0)
+        w1 = time.monotonic()
+        subprocess.run([binary, "record", "stop", "--control-socket", sock], check=True, capture_output=True,
+                       timeout=20)
+        time.sleep(0.5)
+        rates = {k: rate(c, w0 + 0.5, w1) for k, (_, c) in subs.items()}
+        check("daemon rates: markers, sun_pts at 60 Hz (±5 %), blinkers and framerate at the result rate (60 Hz)",
+              all(57 <= rates[k] <= 63 for k in names), " ".join(f"{k}={v:.1f}" for k, v in rates.items()))
+        fr = sorted(m.data for m in subs["framerate"][1].msgs)
+        med = fr[len(fr) // 2] if fr else 0
+        check("daemon: estimated_framerate within 1 % of 60 (median)", abs(med - 60) <= 0.6,
+              f"median {med:.2f}, min {fr[0] if fr else 0:.2f}, max {fr[-1] if fr else 0:.2f}")
+        lat = [x / 1e6 for x in subs["markers"][1].latency_ns]
+        print(f"bench: detections interrupt -> rospy subscriber latency (markers, daemon on the twin): "
+              f"p50 {pct(lat, 50):.2f} ms, p99 {pct(lat, 99):.2f} ms over {len(lat)} messages", flush=True)
+        lat = [x / 1e6 for x in subs["blinkers"][1].latency_ns]
+        print(f"bench: detections interrupt -> rospy subscriber latency (blinkers_seen, HT4D included): "
+              f"p50 {pct(lat, 50):.2f} ms, p99 {pct(lat, 99):.2f} ms over {len(lat)} messages", flush=True)
+        dump = {}
+        for k in ("markers", "sun", "blinkers"):
+            dump[k] = [{"stamp": m.stamp.to_nsec(), "w": m.image_width, "h": m.image_height,
+                        "points": [[p.x, p.y, p.value] for p in m.points]} for m in subs[k][1].msgs]
+        with open(os.path.join(out_dir, "ros.json"), "w") as f:
+            json.dump(dump, f)
+
+        # The master is killed and restarted while the pipeline runs.
+        st0 = daemon_status(binary, sock)
+        regs = st0["ros"]["registrations"]
+        master.kill()
+        t, st = wait_daemon(binary, sock, lambda s: s["ros"]["state"] == "connecting", 5)
+        check("daemon, master killed: status.ros says connecting", t, json.dumps(st["ros"].get("reason")))
+        t_up = master.start()
+        out = subprocess.run(["rostopic", "echo", "-n", "1", names["framerate"][0]], env=env,
+                             capture_output=True, text=True, timeout=30)
+        t_msg = time.monotonic()
+        t, st = wait_daemon(binary, sock, lambda s: s["ros"]["registrations"] > regs, 5)
+        check("daemon, master restarted: a new subscriber receives within 5 s, registrations counted",
+              "data:" in out.stdout and t_msg - t_up < 5 and t, f"{t_msg - t_up:.2f} s")
+        st1 = daemon_status(binary, sock)
+        check("daemon: the pipeline dropped no frame meanwhile", st1.get("dropped_frames") == st0.get("dropped_frames")
+              and st1.get("state") == "running",
+              f"dropped {st0.get('dropped_frames')} -> {st1.get('dropped_frames')}, {st1.get('state')}")
+        print("bench: ros sink in the daemon: offer cost "
+              f"{st1['ros']['offer_ns'] / max(1, st1['ros']['offers']) / 1000:.1f} µs per offer call (wall), "
+              f"sinks.ros {json.dumps(st1.get('sinks', {}).get('ros'))}", flush=True)
+        proc.send_signal(signal.SIGTERM)
+        t0 = time.monotonic()
+        proc.wait(15)
+        check("daemon: stops promptly with the ROS sink", proc.returncode == 0 and time.monotonic() - t0 < 5,
+              f"{time.monotonic() - t0:.2f} s, exit {proc.returncode}")
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        master.kill()
+
+
 def main():
     if len(sys.argv) < 3:
         print(__doc__)
@@ -390,6 +517,8 @@ def main():
     try:
         if mode == "synthetic":
             synthetic(sys.argv[2])
+        elif mode == "daemon" and len(sys.argv) > 3:
+            daemon(sys.argv[2], sys.argv[3])
         else:
             print(f"unknown mode {mode}")
             return 2
