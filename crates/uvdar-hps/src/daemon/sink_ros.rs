@@ -151,10 +151,12 @@ mod tests {
 
     #[test]
     fn frames_become_the_contract_messages() {
-        let mut section = RosSection::default();
         // Nothing listens there: the node stays `connecting` and still serves subscribers.
-        section.master_uri = "http://127.0.0.1:9/".into();
-        section.uav_name = "uav5".into();
+        let section = RosSection {
+            master_uri: "http://127.0.0.1:9/".into(),
+            uav_name: "uav5".into(),
+            ..RosSection::default()
+        };
         let mut sink = RosSink::new(&section, 752, 480, 3).unwrap();
         let mut markers = subscribe(&sink, "/uvdar_fpga/detector_node/markers");
         let mut blinkers = subscribe(&sink, "/uav5/uvdar/blinkers_seen");
