@@ -345,7 +345,7 @@ def synthetic(binary):
               f"markers {rates['markers']:.1f} Hz, image {rates['image']:.1f} Hz")
         check("stalled subscriber: its drops are counted", drops > 0, f"{drops} dropped")
         grow = (rss_max - rss0) / 1024
-        check("stalled subscriber: RSS stays within its bound (queue 4 MiB + slack)", grow < 12,
+        check("stalled subscriber: RSS stays within its bound (queue 2 MiB + slack)", grow < 12,
               f"RSS {rss0 / 1024:.1f} -> max {rss_max / 1024:.1f} MiB")
         stalled.close()
 

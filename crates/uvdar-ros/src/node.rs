@@ -28,8 +28,8 @@ use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-/// Most subscriber connections at once (all topics).
-pub const MAX_CONNECTIONS: usize = 32;
+/// Most subscriber connections at once (all topics; a flight computer has a handful).
+pub const MAX_CONNECTIONS: usize = 16;
 /// Most slave-API calls served at once.
 pub const MAX_XMLRPC_CALLS: usize = 8;
 /// Time limit of one slave-API call (reading, answering).
@@ -40,8 +40,9 @@ pub const MASTER_TIMEOUT: Duration = Duration::from_millis(1000);
 pub const MASTER_PERIOD: Duration = Duration::from_millis(1000);
 /// Most messages queued per subscriber connection.
 pub const QUEUE_MESSAGES: usize = 64;
-/// Most bytes queued per subscriber connection (a handful of images).
-pub const QUEUE_BYTES: usize = 4 << 20;
+/// Most bytes queued per subscriber connection (five images); with [`MAX_CONNECTIONS`] the
+/// queues hold at most 32 MiB however the subscribers behave.
+pub const QUEUE_BYTES: usize = 2 << 20;
 /// Time limit of a subscriber's connection header.
 const HANDSHAKE_TIMEOUT: Duration = Duration::from_secs(2);
 /// A blocked write is retried after this long (the thread checks for shutdown in between).

@@ -297,3 +297,35 @@ fn a_stalled_subscriber_is_bounded_and_does_not_slow_the_others_or_the_shutdown(
     );
     drop(stalled);
 }
+
+#[test]
+fn connections_beyond_the_limit_are_refused() {
+    let p = node(0.0);
+    let topic = "/uav7/uvdar/estimated_framerate";
+    let md5 = uvdar_ros::msg::std_msgs::Float32::MD5SUM;
+    let held: Vec<_> = (0..uvdar_ros::MAX_CONNECTIONS)
+        .map(|_| subscribe(&p, topic, md5).0)
+        .collect();
+    wait_for("every subscriber", || {
+        subscribers(&p, topic) == uvdar_ros::MAX_CONNECTIONS
+    });
+    let mut extra = TcpStream::connect(p.tcpros_addr()).unwrap();
+    extra
+        .set_read_timeout(Some(Duration::from_secs(5)))
+        .unwrap();
+    let mut buf = Vec::new();
+    assert_eq!(
+        extra.read_to_end(&mut buf).unwrap_or(0),
+        0,
+        "closed at once"
+    );
+    assert_eq!(p.status().connections_refused, 1);
+    drop(held);
+    // The slots come back once the subscribers are gone.
+    wait_for("the slots", || {
+        p.offer_blinkers(1, &[], 60.0);
+        subscribers(&p, topic) == 0
+    });
+    let (_s, h) = subscribe(&p, topic, md5);
+    assert_eq!(h["md5sum"], md5);
+}
