@@ -99,6 +99,20 @@ class Master:
         return xmlrpc.client.ServerProxy(f"http://127.0.0.1:{self.port}/").getSystemState("/check")
 
 
+def wait_registered(master, node, topic, timeout=10):
+    """Seconds until the master lists `node` as a publisher of `topic` again, or None."""
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        try:
+            pubs = {t: n for t, n in master.state()[2][0]}
+            if node in pubs.get(topic, []):
+                return time.monotonic()
+        except OSError:
+            pass
+        time.sleep(0.05)
+    return None
+
+
 class Publisher:
     """A process under test that prints its status as JSON lines on stdout (ros_synthetic)."""
 
@@ -313,12 +327,15 @@ def synthetic(binary):
         check("master down: existing subscribers keep receiving", got >= 0.8 * 60 * (k1 - k0),
               f"{got} in {k1 - k0:.1f} s")
         t_up = master.start()
-        # A new subscriber (a fresh process) gets a message: the node registered again.
+        t_reg = wait_registered(master, "/uav1/uvdar_hps", names["framerate"][0])
+        check("master restarted: the node is registered again within 5 s", t_reg and t_reg - t_up < 5.0,
+              f"{(t_reg or float('nan')) - t_up:.2f} s")
+        # A new subscriber (a fresh process) gets a message.
         out = subprocess.run(["rostopic", "echo", "-n", "1", names["framerate"][0]], env=env,
                              capture_output=True, text=True, timeout=30)
         t_msg = time.monotonic()
-        check("master restarted: a new subscriber receives within 5 s", "data: 60.0" in out.stdout
-              and t_msg - t_up < 5.0, f"{t_msg - t_up:.2f} s")
+        check("master restarted: a new subscriber (rostopic, a fresh process) receives", "data: 60.0" in out.stdout,
+              f"{t_msg - t_up:.2f} s after the master's start, rostopic's start-up included")
         t = pub.wait_status(lambda s: s.get("state") == "registered" and s.get("registrations", 0) > regs, 5)
         check("master restarted: status registered, registrations counted", t,
               f"registrations {pub.last().get('registrations')}")
@@ -484,12 +501,16 @@ def daemon(binary, out_dir):
         t, st = wait_daemon(binary, sock, lambda s: s["ros"]["state"] == "connecting", 5)
         check("daemon, master killed: status.ros says connecting", t, json.dumps(st["ros"].get("reason")))
         t_up = master.start()
+        t_reg = wait_registered(master, "/uav4/uvdar_hps", names["framerate"][0])
+        check("daemon, master restarted: registered again within 5 s", t_reg and t_reg - t_up < 5,
+              f"{(t_reg or float('nan')) - t_up:.2f} s")
         out = subprocess.run(["rostopic", "echo", "-n", "1", names["framerate"][0]], env=env,
                              capture_output=True, text=True, timeout=30)
         t_msg = time.monotonic()
         t, st = wait_daemon(binary, sock, lambda s: s["ros"]["registrations"] > regs, 5)
-        check("daemon, master restarted: a new subscriber receives within 5 s, registrations counted",
-              "data:" in out.stdout and t_msg - t_up < 5 and t, f"{t_msg - t_up:.2f} s")
+        check("daemon, master restarted: a new subscriber receives, status counts the registration",
+              "data:" in out.stdout and t, f"{t_msg - t_up:.2f} s after the master's start, "
+              f"registrations {st['ros']['registrations']}")
         st1 = daemon_status(binary, sock)
         check("daemon: the pipeline dropped no frame meanwhile", st1.get("dropped_frames") == st0.get("dropped_frames")
               and st1.get("state") == "running",
