@@ -468,19 +468,28 @@ def daemon(binary, out_dir):
                 c.latency_ns.clear()
         subprocess.run([binary, "record", "start", "--out", rec, "--control-socket", sock], check=True,
                        capture_output=True, timeout=10)
+        st_a = daemon_status(binary, sock)
         w0 = time.monotonic()
         time.sleep(6.0)
         w1 = time.monotonic()
+        st_b = daemon_status(binary, sock)
+        # The pipeline's own rate over the window: tells a slow machine from a slow sink.
+        pipe = (st_b.get("frames", 0) - st_a.get("frames", 0)) / (w1 - w0)
+        pipe_note = (f"; pipeline {pipe:.1f} frames/s, dropped_frames {st_a.get('dropped_frames')} -> "
+                     f"{st_b.get('dropped_frames')}")
         subprocess.run([binary, "record", "stop", "--control-socket", sock], check=True, capture_output=True,
                        timeout=20)
         time.sleep(0.5)
         rates = {k: rate(c, w0 + 0.5, w1) for k, (_, c) in subs.items()}
         check("daemon rates: markers, sun_pts at 60 Hz (±5 %), blinkers and framerate at the result rate (60 Hz)",
-              all(57 <= rates[k] <= 63 for k in names), " ".join(f"{k}={v:.1f}" for k, v in rates.items()))
+              all(57 <= rates[k] <= 63 for k in names),
+              " ".join(f"{k}={v:.1f}" for k, v in rates.items()) + pipe_note)
+        check("daemon: every processed frame is published (markers rate = the pipeline's rate ±3 %)",
+              pipe > 0 and abs(rates["markers"] - pipe) <= 0.03 * pipe, f"{rates['markers']:.1f} vs {pipe:.1f}")
         fr = sorted(m.data for m in subs["framerate"][1].msgs)
         med = fr[len(fr) // 2] if fr else 0
         check("daemon: estimated_framerate within 1 % of 60 (median)", abs(med - 60) <= 0.6,
-              f"median {med:.2f}, min {fr[0] if fr else 0:.2f}, max {fr[-1] if fr else 0:.2f}")
+              f"median {med:.2f}, min {fr[0] if fr else 0:.2f}, max {fr[-1] if fr else 0:.2f}" + pipe_note)
         lat = [x / 1e6 for x in subs["markers"][1].latency_ns]
         print(f"bench: detections interrupt -> rospy subscriber latency (markers, daemon on the twin): "
               f"p50 {pct(lat, 50):.2f} ms, p99 {pct(lat, 99):.2f} ms over {len(lat)} messages", flush=True)
