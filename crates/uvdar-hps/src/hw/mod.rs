@@ -4,12 +4,20 @@
 //! | what            | board                                   | twin devroot            |
 //! |-----------------|-----------------------------------------|-------------------------|
 //! | interrupts      | `/dev/uvdar-irq` (uvdar_irq char device)| `DEVROOT/uvdar-irq.sock`|
-//! | registers, BRAM | `/dev/mem` (CAP_SYS_RAWIO)              | `DEVROOT/mem`           |
+//! | registers, BRAM, DMAC | mmap of `/dev/uvdar-irq` at its declared windows | `DEVROOT/mem` at the windows the socket declares |
+//! | (fallback)      | `/dev/mem` with `access = "devmem"` only | `DEVROOT/mem` anywhere  |
 //! | u-dma-buf       | `/dev/udmabuf0` (cached, sync ioctls)   | `DEVROOT/mem` at phys   |
 //! | u-dma-buf attrs | `/sys/class/u-dma-buf/udmabuf0`         | `DEVROOT/udmabuf0`      |
 //!
 //! Start-up refuses, with a message naming the device, a missing node, missing permissions, a
-//! bitstream that is not the UVDAR design, and a u-dma-buf too small for the rings.
+//! bitstream that is not the UVDAR design, a u-dma-buf too small for the rings, and a mapping
+//! outside the interrupt device's declared windows ([`PhysMapper`]).
+//!
+//! Level-triggered lines: the module masks a level line after its record until user space
+//! re-arms it. The backend re-arms every masked line at open (a daemon killed between a
+//! record and its re-arm left it masked), re-arms each line after its record whether or not
+//! servicing it succeeded, and re-arms every masked line after a record that says records were
+//! lost (one of them may have been the record of a line now masked).
 
 mod dma;
 mod join;
@@ -17,6 +25,7 @@ mod layout;
 mod paths;
 mod udmabuf;
 mod udmabuf_ioctl;
+mod windows;
 
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -33,6 +42,8 @@ pub use self::layout::Layout;
 pub use self::paths::DevicePaths;
 use self::udmabuf::Direction;
 pub use self::udmabuf::{UdmaBuf, UdmabufMap};
+pub use self::windows::PhysMapper;
+use crate::config::MemAccess;
 use crate::daemon::backend::{
     Backend, BackendError, DetectionFrame, HwEvent, HwFrame, ImageSource, SlotLease,
 };
@@ -77,6 +88,12 @@ pub struct HwBackend {
     joined: Vec<HwFrame>,
     /// The frame each ring slot holds (what a lease is checked against).
     slot_frame: Vec<Option<u32>>,
+    /// What goes through `/dev/mem` (empty by default), for `status`.
+    dev_mem: Vec<String>,
+    /// Last frame, detection frame and replay frame serviced: a level line that fires again
+    /// for the same one (its clear had not reached the FPGA when it was re-armed: a posted
+    /// write on the board, a W1C store the twin had not polled yet) is not serviced twice.
+    last: [Option<u32>; 3],
 }
 
 fn open_err(path: &Path, e: impl std::fmt::Display) -> BackendError {
@@ -84,6 +101,18 @@ fn open_err(path: &Path, e: impl std::fmt::Display) -> BackendError {
         path: path.display().to_string(),
         reason: e.to_string(),
     }
+}
+
+/// An error and its sources, `: `-separated.
+fn chain(e: &dyn std::error::Error) -> String {
+    let mut msg = e.to_string();
+    let mut src = e.source();
+    while let Some(s) = src {
+        msg.push_str(": ");
+        msg.push_str(&s.to_string());
+        src = s.source();
+    }
+    msg
 }
 
 fn bus(e: FpgaError) -> BackendError {
@@ -109,8 +138,29 @@ impl HwBackend {
                 })
         };
         let lines = [find(FRAME_LINE)?, find(DET_LINE)?, find(REPLAY_LINE)?];
-        let regs = MmioRegion::open(&paths.mem, map::REGS_PHYS, regmap::REGS_SIZE)
-            .map_err(|e| open_err(&paths.mem, e))?;
+        let mut dev_mem = Vec::new();
+        let mapper = match paths.access {
+            MemAccess::Kmod => PhysMapper::Windows {
+                path: paths.windows.clone(),
+                windows: irq.windows().to_vec(),
+            },
+            MemAccess::Devmem => {
+                tracing::warn!(
+                    mem = %paths.mem.display(),
+                    "device.access = \"devmem\": registers, frame BRAM and DMA-330 are mapped \
+                     through /dev/mem (bring-up fallback, needs CAP_SYS_RAWIO)"
+                );
+                dev_mem.push("windows".to_owned());
+                PhysMapper::DevMem(paths.mem.clone())
+            }
+        };
+        if matches!(paths.udmabuf, UdmabufMap::DevMem(_)) {
+            tracing::warn!(
+                "device.udmabuf_access = \"mem\": the u-dma-buf is mapped through /dev/mem"
+            );
+            dev_mem.push("udmabuf".to_owned());
+        }
+        let regs = mapper.map("the FPGA registers", map::REGS_PHYS, regmap::REGS_SIZE)?;
         let fpga = Fpga::new(regs).map_err(bus)?;
         let design_id = fpga.design_id().map_err(bus)?;
         match fpga.check_design() {
@@ -130,8 +180,7 @@ impl HwBackend {
             }
             Err(e) => return Err(bus(e)),
         }
-        let bram = MmioRegion::open(&paths.mem, map::FRAME_BRAM.base, map::FRAME_BYTES)
-            .map_err(|e| open_err(&paths.mem, e))?;
+        let bram = mapper.map("the frame BRAM", map::FRAME_BRAM.base, map::FRAME_BYTES)?;
         let (phys, size) = udmabuf::attributes(&paths.udmabuf_attrs)?;
         let layout = Layout::new(ring_slots);
         let name = paths
@@ -147,9 +196,12 @@ impl HwBackend {
         }
         let buf = UdmaBuf::open(&paths.udmabuf, &paths.udmabuf_attrs, phys, layout.total())?;
         let dma_line = irq.line(DMA_LINE).ok().map(|l| l.index);
-        let dma = match dma_line.map(|_| dma::FrameDma::open(&paths.mem, &buf, &layout)) {
+        let dma = match dma_line
+            .map(|_| dma::FrameDma::open(&mapper, &buf, &layout, paths.dma_timeout))
+        {
             Some(Ok(d)) => Some(d),
             Some(Err(e)) => {
+                let e = chain(&e);
                 tracing::warn!(error = %e, "DMA-330 unavailable, frames are copied by the CPU");
                 None
             }
@@ -178,8 +230,18 @@ impl HwBackend {
             join: FrameJoin::new(IMAGE_WAIT),
             joined: Vec::new(),
             slot_frame: vec![None; layout.slots()],
+            dev_mem,
+            last: [None; 3],
         };
         hw.start()?;
+        // Sources are cleared and the pipeline runs: re-arm what a previous daemon left masked.
+        let rearmed = hw
+            .irq
+            .rearm_masked()
+            .map_err(|e| BackendError::Irq(e.to_string()))?;
+        if rearmed > 0 {
+            tracing::info!(lines = rearmed, "re-armed masked interrupt lines");
+        }
         Ok(hw)
     }
 
@@ -233,9 +295,13 @@ impl HwBackend {
         self.join.image(frame, Err(cause), &mut self.joined);
     }
 
-    fn on_frame(&mut self, out: &mut Vec<HwEvent>) -> Result<(), BackendError> {
+    /// Service the frame line; `Ok(false)` for a re-fire of the frame already serviced.
+    fn on_frame(&mut self, out: &mut Vec<HwEvent>) -> Result<bool, BackendError> {
         let frame = self.fpga.bram_frame().map_err(bus)?;
         self.fpga.ack_irq(IrqSet::FRAME).map_err(bus)?;
+        if self.last[0].replace(frame) == Some(frame) {
+            return Ok(false);
+        }
         let slot = self.next_slot;
         // The slot is being overwritten: its old lease ends now.
         if let Some(d) = self.dma.as_mut() {
@@ -246,12 +312,18 @@ impl HwBackend {
                 }
                 Ok(false) => self.missed(frame, ImageMiss::DmaBusy),
                 Err(e) => {
+                    // The next frame goes to the next slot: a refused slot must not stop
+                    // the copies into the others.
+                    self.slot_frame[slot] = None;
+                    self.next_slot = (slot + 1) % self.layout.slots();
+                    let message = chain(&e);
+                    tracing::warn!(slot, error = %message, "frame copy not started");
                     d.stop();
-                    out.push(HwEvent::DmaFault { message: e });
+                    out.push(HwEvent::DmaFault { message });
                     self.missed(frame, ImageMiss::DmaFault);
                 }
             }
-            return Ok(());
+            return Ok(true);
         }
         // CPU copy from the BRAM window (without a DMAC): ~7 ms per frame at the measured
         // 51 MB/s of the H2F bridge under Linux (platform.md §G.2).
@@ -263,7 +335,7 @@ impl HwBackend {
             .map_err(|e| BackendError::Bus(e.to_string()))?;
         self.buf.write(self.layout.slot_offset(slot), &px)?;
         self.stored(frame, slot);
-        Ok(())
+        Ok(true)
     }
 
     fn on_dma(&mut self, out: &mut Vec<HwEvent>) {
@@ -289,13 +361,24 @@ impl HwBackend {
                 out.push(HwEvent::DmaFault { message });
                 self.missed(job.frame, ImageMiss::DmaFault);
             }
+            dma::Completion::Timeout(job, message) => {
+                tracing::warn!(frame = job.frame, %message, "frame DMA timed out, channel killed");
+                out.push(HwEvent::DmaFault {
+                    message: format!("timeout: {message}"),
+                });
+                self.missed(job.frame, ImageMiss::DmaFault);
+            }
             dma::Completion::Running | dma::Completion::Idle => {}
         }
     }
 
-    fn on_detections(&mut self, ts: u64) -> Result<(), BackendError> {
+    /// Service the detections line; `Ok(false)` for a re-fire of the slot already serviced.
+    fn on_detections(&mut self, ts: u64) -> Result<bool, BackendError> {
         let (last, frame) = self.fpga.det_last().map_err(bus)?;
         self.fpga.ack_irq(IrqSet::DETECTIONS).map_err(bus)?;
+        if self.last[1].replace(frame) == Some(frame) {
+            return Ok(false);
+        }
         let count = usize::from(last.count).min(usize::from(Layout::DET_SLOT_WORDS) - 1);
         let slot = usize::from(last.slot) % usize::from(Layout::DET_SLOTS);
         self.words.resize(count, 0);
@@ -319,7 +402,7 @@ impl HwBackend {
         } else {
             self.join.detections(d, Instant::now(), &mut self.joined);
         }
-        Ok(())
+        Ok(true)
     }
 
     /// Frames the joiner completed, as events.
@@ -385,22 +468,50 @@ impl Backend for HwBackend {
                         count: u64::from(ev.lost),
                     });
                 }
-                out.push(HwEvent::Interrupt { line: name });
-                if ev.line == self.lines[0] {
-                    self.on_frame(out)?;
+                let at = out.len();
+                let served = if ev.line == self.lines[0] {
+                    self.on_frame(out)
                 } else if ev.line == self.lines[1] {
-                    self.on_detections(ev.timestamp_ns)?;
+                    self.on_detections(ev.timestamp_ns)
                 } else if Some(ev.line) == self.dma_line {
                     self.on_dma(out);
+                    Ok(true)
                 } else if ev.line == self.lines[2] {
-                    let frame = self.fpga.replay_done().map_err(bus)?;
-                    self.fpga.ack_irq(IrqSet::REPLAY).map_err(bus)?;
-                    out.push(HwEvent::ReplayConsumed { frame });
+                    self.fpga
+                        .replay_done()
+                        .and_then(|frame| {
+                            self.fpga.ack_irq(IrqSet::REPLAY)?;
+                            let new = self.last[2].replace(frame) != Some(frame);
+                            if new {
+                                out.push(HwEvent::ReplayConsumed { frame });
+                            }
+                            Ok(new)
+                        })
+                        .map_err(bus)
+                } else {
+                    Ok(true)
+                };
+                // A re-fire for what was already serviced is not counted as an interrupt.
+                if !matches!(served, Ok(false)) {
+                    out.insert(at, HwEvent::Interrupt { line: name });
                 }
+                // Re-arm whether or not servicing succeeded: an error must not leave the level
+                // line masked for good (a source still asserted fires again at once).
                 if ev.masked {
                     self.irq
                         .enable(ev.line)
                         .map_err(|e| BackendError::Irq(e.to_string()))?;
+                }
+                if ev.overflow || ev.lost > 0 {
+                    // A lost record may have been a level line's: it stays masked until re-armed.
+                    self.irq
+                        .rearm_masked()
+                        .map_err(|e| BackendError::Irq(e.to_string()))?;
+                }
+                if let Err(e) = served {
+                    self.events = events;
+                    self.emit_joined(out);
+                    return Err(e);
                 }
             }
             self.events = events;
@@ -433,6 +544,8 @@ impl Backend for HwBackend {
     }
 
     fn set_replay(&mut self, replay: bool) -> Result<(), BackendError> {
+        // A new replay session numbers its frames afresh.
+        self.last[2] = None;
         self.source = if replay {
             VideoSource::Replay
         } else {
@@ -483,6 +596,14 @@ impl Backend for HwBackend {
         self.join.expire(Instant::now(), &mut self.joined);
         self.emit_joined(out);
         Ok(())
+    }
+
+    fn dev_mem(&self) -> Vec<String> {
+        self.dev_mem.clone()
+    }
+
+    fn dma_timeouts(&self) -> u64 {
+        self.dma.as_ref().map_or(0, dma::FrameDma::timeouts)
     }
 
     fn stop(&mut self) {
