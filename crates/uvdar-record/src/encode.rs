@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! Turns a [`FrameRecord`] into the protobuf messages of each channel.
 
+use prost::Message as _;
 use prost_types::Timestamp;
 
 use crate::proto::foxglove::{
@@ -12,6 +13,7 @@ use crate::record::{
     BlinkerRecord, EmitterRecord, FrameRecord, Image, LogLevel, LogRecord, Pixel, StatusRecord,
     IMAGE_HEADROOM,
 };
+use crate::writer::Topic;
 
 /// `frame_id` of the camera image (and its annotations).
 pub const CAMERA_FRAME_ID: &str = "uvdar_camera";
@@ -289,10 +291,41 @@ pub fn log(rec: &LogRecord) -> foxglove::Log {
     }
 }
 
+/// Encodes every message of a frame except the image, in the order recordings hold them
+/// (annotations, detections, then blinkers, truth and status when the frame has them), and hands
+/// each to `emit` with its topic; stops at `emit`'s first error.
+///
+/// `recorder_dropped` and `note` go into the status message (see [`status`]). The image, when
+/// wanted, comes from [`raw_image_in_place`] and goes before these messages.
+pub fn frame_messages<E>(
+    rec: &FrameRecord,
+    recorder_dropped: u64,
+    note: &str,
+    mut emit: impl FnMut(Topic, &[u8]) -> Result<(), E>,
+) -> Result<(), E> {
+    let t = rec.log_time_ns;
+    emit(Topic::Annotations, &annotations(rec).encode_to_vec())?;
+    emit(Topic::Detections, &detections(rec).encode_to_vec())?;
+    if let Some(list) = &rec.blinkers {
+        emit(
+            Topic::Blinkers,
+            &blinkers(rec.frame, t, list).encode_to_vec(),
+        )?;
+    }
+    if let Some(list) = &rec.truth {
+        emit(Topic::Truth, &truth(rec.frame, t, list).encode_to_vec())?;
+    }
+    if let Some(s) = &rec.status {
+        emit(
+            Topic::Status,
+            &status(t, s, recorder_dropped, note).encode_to_vec(),
+        )?;
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
-    use prost::Message as _;
-
     use super::*;
     use crate::record::{BlinkerSource, DetectionWord};
 

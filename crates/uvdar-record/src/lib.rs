@@ -12,6 +12,7 @@
 //! (annotated PNGs, contact sheets) and [`rerun`] (HT4D again over recorded detections).
 //! Channels, settings and crash safety are described in `docs/recordings.md`.
 
+pub mod channels;
 pub mod config;
 pub mod encode;
 pub mod error;
@@ -28,6 +29,7 @@ pub mod rerun;
 pub mod storage;
 pub mod writer;
 
+pub use channels::{channel_defs, ChannelDef, FRAME_TOPICS};
 pub use config::{Compression, RecorderConfig, WriterSettings};
 pub use error::RecordError;
 pub use handle::{DropReason, Dropped, RecorderHandle};

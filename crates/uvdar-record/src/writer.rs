@@ -11,7 +11,6 @@ use prost::Message as _;
 
 use crate::config::{Compression, WriterSettings};
 use crate::encode;
-use crate::proto::schema_data;
 use crate::record::{FrameRecord, LogRecord, RecordingMetadata};
 
 /// The channels of a recording, in the order of [`Topic::ALL`].
@@ -173,12 +172,13 @@ impl<W: Write + Seek> RecordingWriter<W> {
         if let Some(id) = self.channels[topic.index()] {
             return Ok(id);
         }
-        // Every schema name is defined in proto/ (checked by the tests of `proto`).
-        let data = schema_data(topic.schema()).unwrap_or_default();
-        let schema = self.mcap.add_schema(topic.schema(), "protobuf", &data)?;
+        let data = topic.schema_data();
+        let schema = self
+            .mcap
+            .add_schema(topic.schema(), topic.schema_encoding(), &data)?;
         let id = self
             .mcap
-            .add_channel(schema, topic.name(), "protobuf", &BTreeMap::new())?;
+            .add_channel(schema, topic.name(), topic.encoding(), &BTreeMap::new())?;
         self.channels[topic.index()] = Some(id);
         Ok(id)
     }
@@ -233,34 +233,9 @@ impl<W: Write + Seek> RecordingWriter<W> {
                 self.stats.images += 1;
             }
         }
-        self.put(
-            Topic::Annotations,
-            t,
-            &encode::annotations(rec).encode_to_vec(),
-        )?;
-        self.put(
-            Topic::Detections,
-            t,
-            &encode::detections(rec).encode_to_vec(),
-        )?;
-        if let Some(list) = &rec.blinkers {
-            self.put(
-                Topic::Blinkers,
-                t,
-                &encode::blinkers(rec.frame, t, list).encode_to_vec(),
-            )?;
-        }
-        if let Some(list) = &rec.truth {
-            self.put(
-                Topic::Truth,
-                t,
-                &encode::truth(rec.frame, t, list).encode_to_vec(),
-            )?;
-        }
-        if let Some(s) = &rec.status {
-            let msg = encode::status(t, s, recorder_dropped, note);
-            self.put(Topic::Status, t, &msg.encode_to_vec())?;
-        }
+        encode::frame_messages(rec, recorder_dropped, note, |topic, bytes| {
+            self.put(topic, t, bytes)
+        })?;
         self.stats.frames += 1;
         self.flush_if_due(t)
     }
