@@ -291,22 +291,17 @@ impl LiveServer {
     /// encoder is behind (counted in [`LiveStatus::frames_dropped`]) or the server is stopping.
     ///
     /// The image is copied only when a client subscribes to `/camera/image` and one is due
-    /// (`image_hz`, by log time); everything else of the frame is copied (small).
+    /// (`image_hz`, by log time); everything else of the frame is copied (small). Nothing is
+    /// copied while no client subscribes to anything.
     pub fn offer(&self, rec: &FrameRecord) -> bool {
-        let shared = &*self.shared;
-        count(&shared.counters.frames_offered);
-        if shared.stopping() {
-            return false;
-        }
-        let (any, image_wanted) = self.subscribers();
-        if !any {
-            return true;
-        }
-        let image = match (&rec.image, image_wanted) {
-            (Some(img), true) if self.image_due(rec.log_time_ns) => Some(img.clone()),
+        let Some(with_image) = self.admit() else {
+            return !self.shared.stopping();
+        };
+        let image = match &rec.image {
+            Some(img) if with_image && self.image_due(rec.log_time_ns, true) => Some(img.clone()),
             _ => None,
         };
-        let copy = FrameRecord {
+        self.send(FrameRecord {
             frame: rec.frame,
             log_time_ns: rec.log_time_ns,
             image,
@@ -316,12 +311,49 @@ impl LiveServer {
             blinkers: rec.blinkers.clone(),
             truth: rec.truth.clone(),
             status: rec.status.clone(),
+        })
+    }
+
+    /// [`LiveServer::offer`] for a record built for the live view: moved, not copied (its image
+    /// is dropped unless one is due and subscribed).
+    pub fn offer_owned(&self, mut rec: FrameRecord) -> bool {
+        let Some(with_image) = self.admit() else {
+            return !self.shared.stopping();
         };
+        if !(with_image && rec.image.is_some() && self.image_due(rec.log_time_ns, true)) {
+            rec.image = None;
+        }
+        self.send(rec)
+    }
+
+    /// Whether a frame with this log time should carry its image (a client subscribes to
+    /// `/camera/image` and one is due): lets the caller skip copying pixels it would not send.
+    pub fn wants_image(&self, log_time_ns: u64) -> bool {
+        self.subscribers().1 && self.image_due(log_time_ns, false)
+    }
+
+    /// Whether any client subscribes to any channel (when not, offers cost nothing).
+    pub fn has_subscribers(&self) -> bool {
+        self.subscribers().0
+    }
+
+    /// Counts the offer; `None` when there is nothing to do (stopping, or no subscriber),
+    /// else whether a client wants images.
+    fn admit(&self) -> Option<bool> {
+        count(&self.shared.counters.frames_offered);
+        if self.shared.stopping() {
+            return None;
+        }
+        let (any, image) = self.subscribers();
+        any.then_some(image)
+    }
+
+    fn send(&self, rec: FrameRecord) -> bool {
         let Some(tx) = &self.tx else { return false };
-        match tx.try_send(Box::new(copy)) {
+        match tx.try_send(Box::new(rec)) {
             Ok(()) => true,
             Err(TrySendError::Full(_)) => {
-                count(&shared.counters.frames_dropped);
+                count(&self.shared.counters.frames_dropped);
                 false
             }
             Err(TrySendError::Disconnected(_)) => false,
@@ -343,14 +375,15 @@ impl LiveServer {
         (any, false)
     }
 
-    fn image_due(&self, t: u64) -> bool {
+    /// Whether an image is due at log time `t`; `take` records it as sent.
+    fn image_due(&self, t: u64, take: bool) -> bool {
         let Some(period) = self.image_period_ns else {
             return false;
         };
         let last = self.last_image_ns.load(Ordering::Relaxed);
         // 5 % slack so 10 Hz out of 60 FPS is every 6th frame despite timestamp jitter.
         let due = last == u64::MAX || t < last || t - last >= period - period / 20;
-        if due {
+        if due && take {
             self.last_image_ns.store(t, Ordering::Relaxed);
         }
         due
