@@ -69,6 +69,8 @@ pub struct Config {
     pub pipeline: PipelineConfig,
     /// The MT9V034 camera's control interface.
     pub camera: CameraConfig,
+    /// The live view: a Foxglove WebSocket server (docs/live-view.md).
+    pub live: uvdar_live::LiveConfig,
 }
 
 /// The MT9V034 on `device.i2c`.
@@ -397,6 +399,12 @@ impl Config {
                 "must be a 7-bit i2c address (0x00-0x7f)",
             ));
         }
+        self.live.validate().map_err(|e| ConfigError::Invalid {
+            path: path.to_owned(),
+            key: e.key,
+            value: e.value,
+            reason: e.allowed,
+        })?;
         Ok(())
     }
 }
@@ -426,7 +434,10 @@ mod tests {
     #[test]
     fn documented_default_file_matches_the_defaults() {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/uvdar.toml");
-        let c = Config::load(&path).unwrap();
+        let mut c = Config::load(&path).unwrap();
+        // The board image serves the live view; the built-in default does not.
+        assert!(c.live.enabled && !Config::default().live.enabled);
+        c.live.enabled = false;
         assert_eq!(c, Config::default());
     }
 

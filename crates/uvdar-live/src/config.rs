@@ -49,28 +49,28 @@ impl Default for LiveConfig {
 impl LiveConfig {
     /// Checks every range.
     pub fn validate(&self) -> Result<(), LiveConfigError> {
-        let bad = |field: &'static str, value: String, allowed: &'static str| {
+        let bad = |key: &'static str, value: String, allowed: &'static str| {
             Err(LiveConfigError {
-                field,
+                key,
                 value,
                 allowed,
             })
         };
         if !(1..=16).contains(&self.max_clients) {
-            return bad("max_clients", self.max_clients.to_string(), "1..=16");
+            return bad("live.max_clients", self.max_clients.to_string(), "1..=16");
         }
         if !(self.image_hz.is_finite() && (0.0..=60.0).contains(&self.image_hz)) {
-            return bad("image_hz", self.image_hz.to_string(), "0..=60");
+            return bad("live.image_hz", self.image_hz.to_string(), "0..=60");
         }
         if !(500..=60_000).contains(&self.client_timeout_ms) {
             return bad(
-                "client_timeout_ms",
+                "live.client_timeout_ms",
                 self.client_timeout_ms.to_string(),
                 "500..=60000",
             );
         }
         if !(512..=65_536).contains(&self.queue_kib) {
-            return bad("queue_kib", self.queue_kib.to_string(), "512..=65536");
+            return bad("live.queue_kib", self.queue_kib.to_string(), "512..=65536");
         }
         Ok(())
     }
@@ -130,16 +130,16 @@ mod tests {
         ];
         let fields: Vec<&str> = cases
             .iter()
-            .map(|c| c.validate().expect_err("out of range").field)
+            .map(|c| c.validate().expect_err("out of range").key)
             .collect();
         assert_eq!(
             fields,
             [
-                "max_clients",
-                "image_hz",
-                "image_hz",
-                "client_timeout_ms",
-                "queue_kib"
+                "live.max_clients",
+                "live.image_hz",
+                "live.image_hz",
+                "live.client_timeout_ms",
+                "live.queue_kib"
             ]
         );
     }

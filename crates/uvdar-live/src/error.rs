@@ -5,10 +5,10 @@ use std::net::SocketAddr;
 
 /// A `[live]` value outside its range.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("live.{field} = {value}: allowed {allowed}")]
+#[error("{key} = {value}: allowed {allowed}")]
 pub struct LiveConfigError {
-    /// The key.
-    pub field: &'static str,
+    /// The dotted key (e.g. `live.max_clients`).
+    pub key: &'static str,
     /// The value given.
     pub value: String,
     /// The allowed range.

@@ -7,7 +7,7 @@
 //! it over with a `try_send`: it never waits on a client, the encoder or a lock a client holds.
 
 use std::cell::Cell;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 use std::io::ErrorKind;
 use std::net::{SocketAddr, TcpListener, TcpStream};
 use std::os::fd::AsFd as _;
@@ -39,10 +39,12 @@ pub const MAX_PENDING_HANDSHAKES: usize = 8;
 /// Largest message or frame a client may send (bytes); a larger one closes that connection.
 pub const MAX_INCOMING: usize = 64 * 1024;
 /// Frames waiting for the encoder; when it is behind, [`LiveServer::offer`] drops the frame.
-pub const FRAME_QUEUE: usize = 4;
+pub const FRAME_QUEUE: usize = 8;
 /// How long [`LiveServer::shutdown`] waits for the connection threads.
 pub const SHUTDOWN_WAIT: Duration = Duration::from_secs(2);
 
+/// Image reservations ([`LiveServer::wants_image`]) waiting for their frame's offer at most.
+const RESERVED_IMAGES: usize = 16;
 /// Idle wake-up of a connection thread (reads are served within this).
 const POLL: Duration = Duration::from_millis(10);
 const ACCEPT_POLL: Duration = Duration::from_millis(20);
@@ -207,6 +209,8 @@ pub struct LiveServer {
     local_addr: SocketAddr,
     image_period_ns: Option<u64>,
     last_image_ns: AtomicU64,
+    /// Log times whose image [`LiveServer::wants_image`] reserved and no offer took yet.
+    reserved: Mutex<VecDeque<u64>>,
 }
 
 impl LiveServer {
@@ -266,6 +270,7 @@ impl LiveServer {
             local_addr,
             image_period_ns,
             last_image_ns: AtomicU64::new(u64::MAX),
+            reserved: Mutex::new(VecDeque::new()),
         };
         let s = Arc::clone(&shared);
         let encoder = thread::Builder::new()
@@ -297,10 +302,8 @@ impl LiveServer {
         let Some(with_image) = self.admit() else {
             return !self.shared.stopping();
         };
-        let image = match &rec.image {
-            Some(img) if with_image && self.image_due(rec.log_time_ns, true) => Some(img.clone()),
-            _ => None,
-        };
+        let keep = with_image && self.image_kept(rec.log_time_ns, rec.image.is_some());
+        let image = if keep { rec.image.clone() } else { None };
         self.send(FrameRecord {
             frame: rec.frame,
             log_time_ns: rec.log_time_ns,
@@ -320,16 +323,32 @@ impl LiveServer {
         let Some(with_image) = self.admit() else {
             return !self.shared.stopping();
         };
-        if !(with_image && rec.image.is_some() && self.image_due(rec.log_time_ns, true)) {
+        if !(with_image && self.image_kept(rec.log_time_ns, rec.image.is_some())) {
             rec.image = None;
         }
         self.send(rec)
     }
 
-    /// Whether a frame with this log time should carry its image (a client subscribes to
-    /// `/camera/image` and one is due): lets the caller skip copying pixels it would not send.
+    /// Whether the frame with this log time should carry its image (a client subscribes to
+    /// `/camera/image` and one is due); a `true` reserves the image slot for this log time, so
+    /// [`LiveServer::offer_owned`] / [`LiveServer::offer`] keep that frame's image. Lets the
+    /// caller copy pixels only for the frames it will send (ask once per frame, in order).
     pub fn wants_image(&self, log_time_ns: u64) -> bool {
-        self.subscribers().1 && self.image_due(log_time_ns, false)
+        let want = self.subscribers().1 && self.image_due(log_time_ns);
+        if want {
+            let mut r = lock(&self.reserved);
+            if r.len() >= RESERVED_IMAGES {
+                r.pop_front();
+            }
+            r.push_back(log_time_ns);
+        }
+        want
+    }
+
+    /// Whether [`LiveServer::wants_image`] reserved the image of this log time (and no offer
+    /// took it yet): the caller should pass that frame's image.
+    pub fn takes_image(&self, log_time_ns: u64) -> bool {
+        lock(&self.reserved).contains(&log_time_ns)
     }
 
     /// Whether any client subscribes to any channel (when not, offers cost nothing).
@@ -375,15 +394,46 @@ impl LiveServer {
         (any, false)
     }
 
-    /// Whether an image is due at log time `t`; `take` records it as sent.
-    fn image_due(&self, t: u64, take: bool) -> bool {
+    /// Whether the offered frame at `t` keeps its image: reserved by `wants_image` (the
+    /// reservation is used up), or due now. A reserved frame that comes without its image (the
+    /// pipeline could not store it) gives the slot back, so the next frame's image is due.
+    fn image_kept(&self, t: u64, has_image: bool) -> bool {
+        let reserved = {
+            let mut r = lock(&self.reserved);
+            match r.iter().position(|&x| x == t) {
+                Some(i) => {
+                    r.remove(i);
+                    true
+                }
+                None => false,
+            }
+        };
+        if reserved && !has_image {
+            let _ = self.last_image_ns.compare_exchange(
+                t,
+                u64::MAX,
+                Ordering::Relaxed,
+                Ordering::Relaxed,
+            );
+        }
+        has_image && (reserved || self.image_due(t))
+    }
+
+    /// Whether an image is due at log time `t`; if so, records it as sent.
+    fn image_due(&self, t: u64) -> bool {
         let Some(period) = self.image_period_ns else {
             return false;
         };
         let last = self.last_image_ns.load(Ordering::Relaxed);
-        // 5 % slack so 10 Hz out of 60 FPS is every 6th frame despite timestamp jitter.
-        let due = last == u64::MAX || t < last || t - last >= period - period / 20;
-        if due && take {
+        // 5 % slack so 10 Hz out of 60 FPS is every 6th frame despite timestamp jitter. An older
+        // frame (offered after a newer one was reserved) is not due, unless the clock went back
+        // by more than a second.
+        let due = match t.checked_sub(last) {
+            _ if last == u64::MAX => true,
+            Some(ahead) => ahead >= period - period / 20,
+            None => last - t > 1_000_000_000,
+        };
+        if due {
             self.last_image_ns.store(t, Ordering::Relaxed);
         }
         due

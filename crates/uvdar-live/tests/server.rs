@@ -242,3 +242,41 @@ fn shutdown_with_clients_is_bounded() {
         assert!(closed, "no close frame 1001");
     }
 }
+
+#[test]
+fn image_reservations_follow_image_hz_and_a_missing_image_frees_the_slot() {
+    let s = server(LiveConfig::default());
+    let (mut ws, _) = connect(s.local_addr(), "foxglove.sdk.v1").expect("connect");
+    assert!(!s.wants_image(0), "no subscriber, no image");
+    subscribe_all(&mut ws);
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while s.status().clients.first().map_or(0, |c| c.subscriptions) < 6 {
+        assert!(Instant::now() < deadline, "subscription not seen");
+        thread::sleep(Duration::from_millis(5));
+    }
+    let template = synth::template();
+    let t = |n: u64| synth::BASE_NS + n * synth::FRAME_NS;
+    // 60 frames at 60 FPS, 10 Hz: frames 0, 6, …, 54 carry images.
+    let mut wanted = Vec::new();
+    for n in 0..60 {
+        if s.wants_image(t(n)) {
+            wanted.push(n);
+        }
+        let mut rec = synth::frame(n, &template);
+        if !s.takes_image(t(n)) {
+            rec.image = None;
+        }
+        s.offer_owned(rec);
+        thread::sleep(Duration::from_millis(2));
+    }
+    assert_eq!(wanted, (0..60).step_by(6).collect::<Vec<u64>>());
+    // A reserved frame offered without its image (the pipeline could not store it): the next
+    // frame's image is due at once.
+    assert!(s.wants_image(t(60)));
+    let mut rec = synth::frame(60, &template);
+    rec.image = None;
+    s.offer_owned(rec);
+    assert!(s.wants_image(t(61)));
+    assert!(!s.wants_image(t(62)));
+    drop(ws);
+}

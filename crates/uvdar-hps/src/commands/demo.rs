@@ -34,6 +34,9 @@ pub struct DemoArgs {
     /// Exit with code 5 when the id recall is below this (0–1).
     #[arg(long)]
     pub min_recall: Option<f64>,
+    /// Serve the live view (Foxglove WebSocket) on ADDR, e.g. 127.0.0.1:8765.
+    #[arg(long, value_name = "ADDR")]
+    pub live: Option<std::net::SocketAddr>,
 }
 
 /// Run the subcommand.
@@ -56,6 +59,10 @@ pub fn run(args: DemoArgs) -> CliResult {
     let mut config = Config::default();
     config.recording.autostart = true;
     config.recording.directory = std::path::absolute(&args.out).unwrap_or(args.out.clone());
+    if let Some(addr) = args.live {
+        config.live.enabled = true;
+        config.live.bind = addr;
+    }
     let (tx, rx) = mpsc::channel::<Arc<ProcessedFrame>>();
     let setup = Setup {
         config,

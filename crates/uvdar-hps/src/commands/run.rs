@@ -36,6 +36,10 @@ pub struct RunArgs {
     /// Control socket (overrides control.socket).
     #[arg(long, value_name = "PATH")]
     pub control_socket: Option<PathBuf>,
+    /// Serve the live view (Foxglove WebSocket) on ADDR, e.g. 127.0.0.1:8765 (enables [live]
+    /// with this bind address).
+    #[arg(long, value_name = "ADDR")]
+    pub live: Option<std::net::SocketAddr>,
 }
 
 /// Run the subcommand.
@@ -62,6 +66,10 @@ pub fn run(args: RunArgs) -> CliResult {
     let mut config = runner::load_config(config_path.as_deref())?;
     if let Some(dir) = args.recordings {
         config.recording.directory = dir;
+    }
+    if let Some(addr) = args.live {
+        config.live.enabled = true;
+        config.live.bind = addr;
     }
     let socket = args
         .control_socket

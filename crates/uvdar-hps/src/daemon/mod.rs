@@ -26,6 +26,7 @@ pub mod pipeline;
 mod play;
 pub mod recording;
 pub mod sink;
+pub mod sink_live;
 pub mod tracker;
 
 use std::io;
@@ -124,9 +125,15 @@ impl<B: Backend> Daemon<B> {
         });
         let now = Instant::now();
         let mut opts = opts;
+        let on_twin = opts.truth.is_some();
         let mut pipeline = Pipeline::new(&opts.config, engine, wake, opts.truth.take(), now)?;
         let recording: Box<dyn Sink> = Box::new(Recording::default());
         let _ = pipeline.add_sink(recording);
+        if opts.config.live.enabled {
+            let live = sink_live::LiveSink::start(&opts.config.live, on_twin)?;
+            tracing::info!(listening = %live.local_addr(), "live view started");
+            let _ = pipeline.add_sink(Box::new(live));
+        }
         if let Some(tx) = opts.observer.take() {
             let sink = QueuedSink::forward("observer", OBSERVER_QUEUE, tx)?;
             let _ = pipeline.add_sink(Box::new(sink));

@@ -37,6 +37,9 @@ pub enum DaemonError {
     /// The pipeline could not be set up.
     #[error("pipeline")]
     Pipeline(#[from] PipelineError),
+    /// The live view (`[live]`) could not start.
+    #[error("live view")]
+    Live(#[from] uvdar_live::LiveError),
 }
 
 /// How to run the daemon.

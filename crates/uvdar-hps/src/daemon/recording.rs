@@ -12,8 +12,8 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use uvdar_record::{
-    BlinkerRecord, BlinkerSource, Compression, DetectionWord, FrameRecord, Pixel, RecorderConfig,
-    RecorderHandle, RecorderState, RecordingMetadata, StatusRecord,
+    BlinkerRecord, BlinkerSource, Compression, DetectionWord, FrameRecord, Image, Pixel,
+    RecorderConfig, RecorderHandle, RecorderState, RecordingMetadata, StatusRecord,
 };
 
 use super::frame::{FrameDetections, ProcessedFrame};
@@ -205,6 +205,12 @@ fn pixels(list: &[(i32, i32)]) -> Vec<Pixel> {
 
 /// Build the recorder's record of one frame.
 pub fn frame_record(p: &ProcessedFrame) -> FrameRecord {
+    // The recorder writes the message header into the image's headroom: its own copy.
+    frame_record_with(p, p.image.as_deref().cloned())
+}
+
+/// [`frame_record`] with the given image (the live view copies only the images it sends).
+pub fn frame_record_with(p: &ProcessedFrame, image: Option<Image>) -> FrameRecord {
     let d = &p.detections;
     let blinkers = p.result.as_ref().map(|r| {
         r.blinkers
@@ -226,8 +232,7 @@ pub fn frame_record(p: &ProcessedFrame) -> FrameRecord {
     FrameRecord {
         frame: u64::from(d.frame),
         log_time_ns: d.wall_ns,
-        // The recorder writes the message header into the image's headroom: its own copy.
-        image: p.image.as_deref().cloned(),
+        image,
         words: d
             .words
             .iter()
