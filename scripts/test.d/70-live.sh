@@ -4,7 +4,8 @@
 #  1. the @foxglove/ws-protocol client under node (foxglove.websocket.v1) and a Python
 #     `websockets` client offering only foxglove.sdk.v1, at once, against live_synth (synthetic
 #     frames at 60 FPS): both decode every message with the advertised schemas and check it; the
-#     run prints bytes/s per client at the defaults and the server's CPU per frame (release);
+#     run prints bytes/s per client at the defaults and the server's CPU per frame (of this debug
+#     build, which the host tests have built already; docs/live-view.md has release figures);
 #  2. the robustness suite (tests/live/sdk_client.py suite): 4 clients and a refused 5th, a
 #     client that stops reading, bad subprotocols, garbage, oversize and cut frames.
 # About a minute on 2 cores once built.
@@ -23,9 +24,9 @@ fail() {
     echo "0 passed, 1 failed"
     exit 1
 }
-cargo build -q --locked --release -p uvdar-live --example live_synth >"$LAB/live-build.log" 2>&1 ||
+cargo build -q --locked -p uvdar-live --example live_synth >"$LAB/live-build.log" 2>&1 ||
     { tail -n 30 "$LAB/live-build.log"; fail "build failed"; }
-bin=$(cargo metadata --format-version 1 --no-deps | "$PY" -c 'import json,sys; print(json.load(sys.stdin)["target_directory"])')/release/examples/live_synth
+bin=$(cargo metadata --format-version 1 --no-deps | "$PY" -c 'import json,sys; print(json.load(sys.stdin)["target_directory"])')/debug/examples/live_synth
 
 pass=0 failed=0
 # add_counts LOG: adds a client's final `N passed, M failed` line to the totals.

@@ -87,9 +87,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let per_frame = (cpu - main) / n as f64 + offer_ns as f64 / n as f64 / 1e3;
     println!(
-        "figure server CPU {per_frame:.1} us/frame over {n} frames with {} clients (encoder {:.1} us/frame)",
+        "figure server CPU {per_frame:.1} us/frame over {n} frames with {} clients (encoder {:.1} us/frame){}",
         status.clients.len(),
-        status.encode_us_mean
+        status.encode_us_mean,
+        if cfg!(debug_assertions) {
+            " [debug build]"
+        } else {
+            ""
+        }
     );
     server.shutdown();
     Ok(())
