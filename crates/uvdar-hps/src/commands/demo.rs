@@ -40,6 +40,9 @@ pub struct DemoArgs {
     /// The UAV's name in the ROS topics (`/<NAME>/uvdar/blinkers_seen`), with --ros-master.
     #[arg(long, value_name = "NAME", default_value = "uav1")]
     pub uav_name: String,
+    /// Serve the live view (Foxglove WebSocket) on ADDR, e.g. 127.0.0.1:8765.
+    #[arg(long, value_name = "ADDR")]
+    pub live: Option<std::net::SocketAddr>,
 }
 
 /// Run the subcommand.
@@ -67,6 +70,10 @@ pub fn run(args: DemoArgs) -> CliResult {
             .ros
             .enable(uri, &args.uav_name)
             .map_err(|e| CliError::usage(crate::error::chain(&e)))?;
+    }
+    if let Some(addr) = args.live {
+        config.live.enabled = true;
+        config.live.bind = addr;
     }
     let (tx, rx) = mpsc::channel::<Arc<ProcessedFrame>>();
     let setup = Setup {

@@ -42,6 +42,10 @@ pub struct RunArgs {
     /// The UAV's name in the ROS topics (`/<NAME>/uvdar/blinkers_seen`), with --ros-master.
     #[arg(long, value_name = "NAME", default_value = "uav1")]
     pub uav_name: String,
+    /// Serve the live view (Foxglove WebSocket) on ADDR, e.g. 127.0.0.1:8765 (enables [live]
+    /// with this bind address).
+    #[arg(long, value_name = "ADDR")]
+    pub live: Option<std::net::SocketAddr>,
 }
 
 /// Run the subcommand.
@@ -74,6 +78,10 @@ pub fn run(args: RunArgs) -> CliResult {
             .ros
             .enable(uri, &args.uav_name)
             .map_err(|e| CliError::usage(crate::error::chain(&e)))?;
+    }
+    if let Some(addr) = args.live {
+        config.live.enabled = true;
+        config.live.bind = addr;
     }
     let socket = args
         .control_socket

@@ -40,6 +40,9 @@ pub enum DaemonError {
     /// The ROS sink (`[ros] enabled`) could not start.
     #[error("ROS output")]
     Ros(#[from] super::sink_ros::RosSinkError),
+    /// The live view (`[live]`) could not start.
+    #[error("live view")]
+    Live(#[from] uvdar_live::LiveError),
 }
 
 /// How to run the daemon.
