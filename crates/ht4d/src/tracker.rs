@@ -346,6 +346,7 @@ impl Engine for Tracker {
         } else {
             self.vote_and_flatten(&mut stats);
         }
+        self.lazy.resolve_origins(&mut self.core);
         self.search_peaks(expected_matches);
         self.core.finish(expected_matches, stats, &self.peaks)
     }

@@ -459,12 +459,13 @@ fn add_run<C: Slots + ?Sized>(run: &[Add], base: i32, hit_k: u32, counters: &mut
 const TOP_BITS: u32 = 0x8080_8080;
 
 /// A word whose [`TOP_BITS`] are set for the bytes of `c` that reach the threshold, for
-/// `hit_k = (128 − thresh) · 0x01010101`: bytes ≥ 128 by their own top bit, the others by the
-/// carry of adding 128 − thresh to their low seven bits (which cannot carry into the next
-/// byte). The other bits are garbage.
+/// `hit_k = (128 − thresh) · 0x01010101`, provided no byte of `c` exceeds `thresh`: then each
+/// byte plus `128 − thresh` stays at most 128 and cannot carry into the next byte. That holds
+/// for the counters: a run adds at most one to each byte, and a block with a byte reaching the
+/// threshold is reset at the end of that run. The other bits are garbage.
 #[inline]
 fn threshold_carries(c: u32, hit_k: u32) -> u32 {
-    ((c & 0x7f7f_7f7f) + hit_k) | c
+    c.wrapping_add(hit_k)
 }
 
 /// Both passes: 4×4 blocks, then 2×2 blocks inside the hot 4×4 ones.

@@ -11,16 +11,22 @@
 //! - the pixels of the 2×2 blocks whose upper bound ([`bound::TwoPass`]) reaches
 //!   `hough_thresh` — the peak candidates;
 //! - the newest frame's points;
-//! - the pixels that were touched by the previous computation but are not touched now
-//!   ("leavers", found by comparing two touched-pixel bitmaps): their index is frozen from now
-//!   on until they are touched again, so it is fixed here with the previous computation's
-//!   voters. Pixels touched now get their index when it is read, so the stored index is the
-//!   reference's at every pixel that is not touched.
+//! - the pixels that stop being touched ("leavers"): their index is frozen until they are
+//!   touched again, at the value of the last computation that touched them. It is read only
+//!   at an origin that no vote lands on (the newest frame never votes, so one of its points
+//!   can sit on an untouched pixel). So the last [`DEFER`] computations' touched bitmaps and
+//!   binned voters are kept: a pixel is fixed only once it has not been touched for
+//!   `DEFER + 1` computations (most leavers are touched again before that and never need
+//!   it), and an origin on an untouched pixel that left more recently is evaluated with the
+//!   voters of the newest kept computation that touched it. So the stored index, or that
+//!   evaluation, is the reference's at every pixel that is not touched.
 
 mod bound;
 mod cells;
 mod probe;
 mod touched;
+
+use std::collections::VecDeque;
 
 use crate::engine::Core;
 use crate::Point;
@@ -37,17 +43,35 @@ pub(crate) struct Candidate {
     pub value: u32,
 }
 
-/// State of the lazy path; `prev` is the last computation that voted.
+/// How many past computations keep their touched bitmap and binned voters, so that their
+/// leavers are fixed only if they stay untouched (measured on s06: see docs/performance.md).
+const DEFER: usize = 4;
+
+/// The touched pixels and binned voters of one computation.
+#[derive(Debug, Clone, Default)]
+struct Slot {
+    touched: Bitmap,
+    probe: Probe,
+}
+
+impl Slot {
+    fn heap_bytes(&self) -> usize {
+        self.touched.heap_bytes() + self.probe.heap_bytes()
+    }
+}
+
+/// State of the lazy path; `cur` is the last computation that voted.
 #[derive(Debug, Clone)]
 pub(crate) struct Lazy {
     cells: CellTable,
     support: Support,
     bound: TwoPass,
     voters: Vec<Voter>,
-    touched: Bitmap,
-    prev_touched: Bitmap,
-    probe: Probe,
-    prev_probe: Probe,
+    cur: Slot,
+    /// The computations before `cur` whose leavers are not fixed yet, oldest first
+    /// (at most [`DEFER`]).
+    past: VecDeque<Slot>,
+    spare: Slot,
 }
 
 impl Lazy {
@@ -57,19 +81,19 @@ impl Lazy {
             support: Support::new(&core.masks, core.tables.center, core.tables.mask_width),
             bound: TwoPass::new(&core.config, &core.masks),
             voters: Vec::new(),
-            touched: Bitmap::default(),
-            prev_touched: Bitmap::default(),
-            probe: Probe::default(),
-            prev_probe: Probe::default(),
+            cur: Slot::default(),
+            past: VecDeque::with_capacity(DEFER + 1),
+            spare: Slot::default(),
         }
     }
 
-    /// Start a computation: collect this computation's voters and touched pixels, then freeze
-    /// the index of the pixels the previous computation touched and this one does not.
-    /// Every engine path calls this before it writes the index.
+    /// Start a computation: collect this computation's voters and touched pixels, then fix
+    /// the index of the pixels that the oldest kept computation touched and no later one
+    /// does. Every engine path calls this before it writes the index, and
+    /// [`Lazy::resolve_origins`] after.
     pub fn begin(&mut self, core: &mut Core) {
-        std::mem::swap(&mut self.touched, &mut self.prev_touched);
-        std::mem::swap(&mut self.probe, &mut self.prev_probe);
+        let prev = std::mem::replace(&mut self.cur, std::mem::take(&mut self.spare));
+        self.past.push_back(prev);
         self.voters.clear();
         for (t, frame) in core.acc.frames().enumerate() {
             if core.masks.extent(t).is_some() {
@@ -81,14 +105,43 @@ impl Lazy {
             }
         }
         let (w, h) = (core.config.width(), core.config.height());
-        self.touched.fill(&self.voters, &self.support, w, h);
-        self.probe.build(&self.voters, &self.cells, w, h);
-        let (prev_probe, cells, index) = (&mut self.prev_probe, &self.cells, &mut core.index);
-        self.prev_touched.for_each_not_in(&self.touched, |x, y| {
-            if let Some((_, z)) = prev_probe.eval(cells, x, y) {
-                index[y as usize * w + x as usize] = z;
+        self.cur.touched.fill(&self.voters, &self.support, w, h);
+        self.cur.probe.build(&self.voters, &self.cells, w, h);
+        if self.past.len() > DEFER {
+            if let Some(mut old) = self.past.pop_front() {
+                let mut later = [&self.cur.touched; DEFER + 1];
+                for (slot, s) in later.iter_mut().zip(&self.past) {
+                    *slot = &s.touched;
+                }
+                let (cells, index) = (&self.cells, &mut core.index);
+                old.touched.for_each_not_in_any(&later, |x, y| {
+                    if let Some((_, z)) = old.probe.eval(cells, x, y) {
+                        index[y as usize * w + x as usize] = z;
+                    }
+                });
+                self.spare = old;
             }
-        });
+        }
+    }
+
+    /// Give the newest frame's points that no vote of this computation lands on the index
+    /// of the newest kept computation that touched them (see the module docs). Call after
+    /// the engine path has written the index of the touched pixels.
+    pub fn resolve_origins(&mut self, core: &mut Core) {
+        let w = core.config.width();
+        for &Point { x, y } in core.acc.frame(0) {
+            if self.cur.touched.contains(x, y) {
+                continue;
+            }
+            for slot in self.past.iter_mut().rev() {
+                if slot.touched.contains(x, y) {
+                    if let Some((_, z)) = slot.probe.eval(&self.cells, x, y) {
+                        core.index[y as usize * w + x as usize] = z;
+                    }
+                    break;
+                }
+            }
+        }
     }
 
     /// Whether [`Lazy::candidates`] can run for this computation (otherwise the caller uses
@@ -116,7 +169,7 @@ impl Lazy {
                         if x as usize >= w || y as usize >= h {
                             continue;
                         }
-                        let Some((value, z)) = self.probe.eval(&self.cells, x, y) else {
+                        let Some((value, z)) = self.cur.probe.eval(&self.cells, x, y) else {
                             continue;
                         };
                         let pix = y as usize * w + x as usize;
@@ -132,7 +185,7 @@ impl Lazy {
             }
         }
         for &Point { x, y } in core.acc.frame(0) {
-            if let Some((_, z)) = self.probe.eval(&self.cells, x, y) {
+            if let Some((_, z)) = self.cur.probe.eval(&self.cells, x, y) {
                 core.index[y as usize * w + x as usize] = z;
             }
         }
@@ -143,10 +196,10 @@ impl Lazy {
             + self.support.heap_bytes()
             + self.bound.heap_bytes()
             + self.voters.capacity() * size_of::<Voter>()
-            + self.touched.heap_bytes()
-            + self.prev_touched.heap_bytes()
-            + self.probe.heap_bytes()
-            + self.prev_probe.heap_bytes()
+            + self.cur.heap_bytes()
+            + self.spare.heap_bytes()
+            + self.past.capacity() * size_of::<Slot>()
+            + self.past.iter().map(Slot::heap_bytes).sum::<usize>()
     }
 }
 
@@ -292,5 +345,24 @@ mod tests {
             .collect();
         assert!(!expect.is_empty());
         assert_eq!(leavers, expect);
+        // Against several bitmaps: only what none of them holds; membership per pixel.
+        let c = voters(&core, 3, 30);
+        let mut third = Bitmap::default();
+        third.fill(&c, &lazy.support, w, h);
+        let cc = dense(&core, &c);
+        let mut left = Vec::new();
+        before.for_each_not_in_any(&[&now, &third], |x, y| left.push((x, y)));
+        let expect: Vec<_> = expect
+            .into_iter()
+            .filter(|&(x, y)| flatten(&cc[y as usize * w + x as usize]).is_none())
+            .collect();
+        assert_eq!(left, expect);
+        for y in -1..=h as i32 {
+            for x in -1..=w as i32 {
+                let inside = x >= 0 && y >= 0 && x < w as i32 && y < h as i32;
+                let set = inside && flatten(&ca[y as usize * w + x as usize]).is_some();
+                assert_eq!(before.contains(x, y), set, "({x}, {y})");
+            }
+        }
     }
 }

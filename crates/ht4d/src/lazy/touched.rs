@@ -174,27 +174,47 @@ impl Bitmap {
 
     /// Call `f(x, y)` for every pixel set in `self` but not in `other` (same size), in raster
     /// order.
-    pub fn for_each_not_in(&self, other: &Bitmap, mut f: impl FnMut(i32, i32)) {
+    #[cfg(test)]
+    pub fn for_each_not_in(&self, other: &Bitmap, f: impl FnMut(i32, i32)) {
+        self.for_each_not_in_any(&[other], f);
+    }
+
+    /// Call `f(x, y)` for every pixel set in `self` and in none of `others` (same size, or
+    /// never filled: empty), in raster order.
+    pub fn for_each_not_in_any(&self, others: &[&Bitmap], mut f: impl FnMut(i32, i32)) {
         if self.words_per_row == 0 {
             return;
         }
-        let rows = self.bits.chunks_exact(self.words_per_row);
-        // A never-filled `other` is empty.
-        let other_rows = other
-            .bits
-            .chunks_exact(self.words_per_row)
-            .map(Some)
-            .chain(std::iter::repeat(None));
-        for (y, (row, other_row)) in rows.zip(other_rows).enumerate() {
+        let mut i = 0;
+        for (y, row) in self.bits.chunks_exact(self.words_per_row).enumerate() {
             for (k, &a) in row.iter().enumerate() {
-                let b = other_row.map_or(0, |o| o[k]);
-                let mut left = a & !b;
+                let mut left = a;
+                if left != 0 {
+                    for o in others {
+                        left &= !o.bits.get(i + k).copied().unwrap_or(0);
+                    }
+                }
                 while left != 0 {
                     f((k * 32 + left.trailing_zeros() as usize) as i32, y as i32);
                     left &= left - 1;
                 }
             }
+            i += self.words_per_row;
         }
+    }
+
+    /// Whether pixel `(x, y)` is set (`false` outside the bitmap or if never filled).
+    pub fn contains(&self, x: i32, y: i32) -> bool {
+        if x < 0 || y < 0 {
+            return false;
+        }
+        let (x, y) = (x as usize, y as usize);
+        if x >= self.words_per_row * 32 {
+            return false;
+        }
+        self.bits
+            .get(y * self.words_per_row + x / 32)
+            .is_some_and(|&word| word >> (x % 32) & 1 != 0)
     }
 
     pub fn heap_bytes(&self) -> usize {
