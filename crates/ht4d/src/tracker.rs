@@ -26,9 +26,9 @@
 //! candidates found by block bounds, at the newest frame's points, and at the pixels that stop
 //! being touched (whose index the reference freezes). Both give identical results.
 //!
-//! State for the FPGA configuration is about 5.3 MiB (the lazy path's precomputed tables and
-//! bitmaps, the index matrix, and the row engine's 1 MiB of keys once it has run), measured
-//! by `tests/alloc.rs`; nothing is allocated per frame once the buffers have grown.
+//! State for the FPGA configuration is about 6.2 MiB (the lazy path's precomputed tables, its
+//! ring of bitmaps and binned voters, the index matrix, and the row engine's 1 MiB of keys once
+//! it has run), measured by `tests/alloc.rs`; nothing is allocated per frame once the buffers have grown.
 
 use crate::config::Config;
 use crate::engine::{forward_to_core, Core, Engine};

@@ -445,7 +445,21 @@ fn column_index(run: &[Add], word_shift: u32, col_starts: &mut Vec<u16>) -> RowC
 #[inline(never)]
 fn add_run<C: Slots + ?Sized>(run: &[Add], base: i32, hit_k: u32, counters: &mut C) -> bool {
     let mut any = 0;
-    for e in run {
+    // Two words per iteration: less loop overhead (measured: four were no better).
+    let pairs = run.chunks_exact(2);
+    let rest = pairs.remainder();
+    for two in pairs {
+        let (a, b) = (two[0], two[1]);
+        let slot = counters.at((base + a.off) as usize);
+        let c = slot.wrapping_add(a.add);
+        *slot = c;
+        any |= threshold_carries(c, hit_k);
+        let slot = counters.at((base + b.off) as usize);
+        let c = slot.wrapping_add(b.add);
+        *slot = c;
+        any |= threshold_carries(c, hit_k);
+    }
+    for e in rest {
         let slot = counters.at((base + e.off) as usize);
         let c = slot.wrapping_add(e.add);
         *slot = c;

@@ -22,20 +22,22 @@ struct LayerBox {
     first_cell: u32,
 }
 
-/// Per layer and box cell, the sorted cell indices `z` of its votes.
+/// Per layer and box cell, the ranks `255 − z` of the cells `z` of its votes (the probe's keys
+/// order by rank, so storing ranks saves a subtraction per vote).
 #[derive(Debug, Clone)]
 pub(crate) struct CellTable {
     layers: Vec<Option<LayerBox>>,
-    /// CSR over every layer's box cells: the votes of cell `k` are `zs[starts[k]..starts[k + 1]]`.
+    /// CSR over every layer's box cells: the ranks of cell `k`'s votes are
+    /// `ranks[starts[k]..starts[k + 1]]`.
     starts: Vec<u32>,
-    zs: Vec<u8>,
+    ranks: Vec<u8>,
 }
 
 impl CellTable {
     pub fn new(masks: &Masks) -> Self {
         let mut layers = Vec::with_capacity(masks.len());
         let mut starts = vec![0u32];
-        let mut zs = Vec::with_capacity(masks.total_entries());
+        let mut ranks = Vec::with_capacity(masks.total_entries());
         for t in 0..masks.len() {
             let layer = masks.layer(t);
             let Some(extent) = masks.extent(t) else {
@@ -55,13 +57,17 @@ impl CellTable {
                     while let Some(m) =
                         e.next_if(|m| i32::from(m.dy) == dy && i32::from(m.dx) == dx)
                     {
-                        zs.push(m.z);
+                        ranks.push(255 - m.z);
                     }
-                    starts.push(zs.len() as u32);
+                    starts.push(ranks.len() as u32);
                 }
             }
         }
-        Self { layers, starts, zs }
+        Self {
+            layers,
+            starts,
+            ranks,
+        }
     }
 
     /// The mask box of a point of age `t` at `(x, y)`, placed in the image, `None` for an
@@ -77,9 +83,10 @@ impl CellTable {
         })
     }
 
-    /// The cells that the point of `win` votes for at pixel `(x, y)` (empty outside its box).
+    /// The ranks `255 − z` of the cells `z` that the point of `win` votes for at pixel
+    /// `(x, y)` (empty outside its box).
     #[inline]
-    pub fn votes_at(&self, win: &Window, x: i32, y: i32) -> &[u8] {
+    pub fn ranks_at(&self, win: &Window, x: i32, y: i32) -> &[u8] {
         // Unsigned compares: left of / above the box wraps to a large offset.
         let (u, v) = (x.wrapping_sub(win.x0) as u32, y.wrapping_sub(win.y0) as u32);
         if u >= win.width || v >= win.height {
@@ -87,7 +94,7 @@ impl CellTable {
         }
         let k = (win.first_cell + v * win.width + u) as usize;
         match (self.starts.get(k), self.starts.get(k + 1)) {
-            (Some(&s), Some(&e)) => self.zs.get(s as usize..e as usize).unwrap_or(&[]),
+            (Some(&s), Some(&e)) => self.ranks.get(s as usize..e as usize).unwrap_or(&[]),
             _ => &[],
         }
     }
@@ -95,6 +102,6 @@ impl CellTable {
     pub fn heap_bytes(&self) -> usize {
         self.layers.capacity() * size_of::<Option<LayerBox>>()
             + self.starts.capacity() * 4
-            + self.zs.capacity()
+            + self.ranks.capacity()
     }
 }

@@ -3,9 +3,10 @@
 //! voting pairs whose mask box contains the pixel, without any image-sized state.
 //!
 //! The pairs are binned on a coarse grid by their mask's bounding box, so a pixel only looks
-//! at the pairs of its bin. The 256 counters are keys `(count << 8) | (255 − z)` as in the row
-//! engine: the largest key is the reference's flattening result (largest count, ties to the
-//! smallest `z`), and each evaluation starts a fresh epoch instead of clearing them.
+//! at the pairs of its bin. The 256 counters (indexed by rank `255 − z`) are keys
+//! `(count << 8) | (255 − z)` as in the row engine: the largest key is the reference's
+//! flattening result (largest count, ties to the smallest `z`), and each evaluation starts a
+//! fresh epoch instead of clearing them.
 
 use super::cells::{CellTable, Window};
 
@@ -98,11 +99,15 @@ impl Probe {
         let base = self.epoch << 8;
         let b = (y as usize >> BIN_SHIFT) * self.bins_x + (x as usize >> BIN_SHIFT);
         let (s, e) = (self.start[b] as usize, self.start[b + 1] as usize);
+        // Keys indexed by rank: a byte index needs no bounds check in a 256-key array.
+        let Ok(keys) = <&mut [u32; 256]>::try_from(&mut self.keys[..]) else {
+            return None;
+        };
         let mut best = 0u32;
         for win in &self.items[s..e] {
-            for &z in cells.votes_at(win, x, y) {
-                let slot = &mut self.keys[usize::from(z)];
-                let key = (*slot).max(base | u32::from(255 - z)) + 256;
+            for &rank in cells.ranks_at(win, x, y) {
+                let slot = &mut keys[usize::from(rank)];
+                let key = (*slot).max(base | u32::from(rank)) + 256;
                 *slot = key;
                 best = best.max(key);
             }
