@@ -4,14 +4,16 @@
 # the installed qemu-user (Debian ships no plugin binaries; docs qemu-lab §8). Only the plugin
 # header and tests/plugin are extracted. Idempotent: does nothing once the plugin exists.
 # Also builds crates/ht4d/tools/insn-marks.c (instruction counts at marker syscalls) against the
-# same header. Output: ${UVDAR_LAB:-<repo>/.lab}/insn-plugin/{libinsn.so,libinsn-marks.so}
+# same header, and scripts/setup.d/insn-threads.c (instructions per guest thread, sampled on a
+# clock: scripts/measure-board-budget).
+# Output: ${UVDAR_LAB:-<repo>/.lab}/insn-plugin/{libinsn.so,libinsn-marks.so,libinsn-threads.so}
 set -euo pipefail
 
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 LAB=${UVDAR_LAB:-$ROOT/.lab}
 OUT=$LAB/insn-plugin
-if [[ -f $OUT/libinsn.so && -f $OUT/libinsn-marks.so ]]; then
-    echo "insn-plugin: $OUT/libinsn.so and libinsn-marks.so present"
+if [[ -f $OUT/libinsn.so && -f $OUT/libinsn-marks.so && -f $OUT/libinsn-threads.so ]]; then
+    echo "insn-plugin: $OUT/libinsn.so, libinsn-marks.so and libinsn-threads.so present"
     exit 0
 fi
 mkdir -p "$OUT/aptsrc/lists/partial"
@@ -38,11 +40,12 @@ srcdirs=(qemu-*/)
 src=${srcdirs[0]}
 read -r -a glib_cflags <<<"$(pkg-config --cflags glib-2.0)"
 read -r -a glib_libs <<<"$(pkg-config --libs glib-2.0)"
-build() { # build <output> <source>
+build() { # build <output> <source> [libraries...]
     gcc -O2 -Wall -shared -fPIC -I"$src/include/qemu" "${glib_cflags[@]}" -o "$1.tmp" "$2" \
-        "${glib_libs[@]}"
+        "${glib_libs[@]}" "${@:3}"
     mv "$1.tmp" "$1"
 }
 build libinsn.so "$src/tests/plugin/insn.c"
 build libinsn-marks.so "$ROOT/crates/ht4d/tools/insn-marks.c"
-echo "insn-plugin: built $OUT/libinsn.so and libinsn-marks.so for qemu $bin_ver"
+build libinsn-threads.so "$ROOT/scripts/setup.d/insn-threads.c" -lpthread
+echo "insn-plugin: built $OUT/libinsn.so, libinsn-marks.so and libinsn-threads.so for qemu $bin_ver"
