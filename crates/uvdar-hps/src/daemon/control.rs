@@ -136,7 +136,10 @@ impl<B: Backend> Daemon<B> {
         if !self.recording().is_active() {
             return Err(ControlError::unavailable("not recording"));
         }
-        let files = self.recording().stop().map_err(ControlError::failed)?;
+        let files = self
+            .recording()
+            .stop()
+            .map_err(|e| ControlError::failed(crate::error::chain(&e)))?;
         let files: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
         Ok(json!({ "files": files }))
     }
@@ -150,7 +153,9 @@ impl<B: Backend> Daemon<B> {
         };
         let rec = self.opts.config.recording.clone();
         let queue = self.opts.config.pipeline.recorder_queue;
-        self.recording().start(dir, &rec, queue, &info)
+        self.recording()
+            .start(dir, &rec, queue, &info)
+            .map_err(|e| crate::error::chain(&e))
     }
 
     fn cmd_grab(
@@ -309,6 +314,9 @@ impl<B: Backend> Daemon<B> {
             design_id: format!("{:#010x}", self.backend.design_id()),
             watchdog_pings: self.notifier.pings(),
             uptime_s: now.duration_since(self.started).as_secs_f64(),
+            dma_timeouts: self.backend.dma_timeouts(),
+            dev_mem: self.backend.dev_mem(),
+            camera: self.camera.status(now),
         }
     }
 }
