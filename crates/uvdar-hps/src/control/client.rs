@@ -92,7 +92,22 @@ impl Client {
             path: path.clone(),
             source,
         };
-        self.reader.get_mut().write_all(&line).map_err(io)?;
+        if let Err(e) = self.reader.get_mut().write_all(&line) {
+            // A daemon that refuses the connection answers and closes before reading: its
+            // reply is still readable after our write failed, and it is the better error.
+            if matches!(
+                e.kind(),
+                std::io::ErrorKind::BrokenPipe | std::io::ErrorKind::ConnectionReset
+            ) {
+                let mut reply = String::new();
+                if self.reader.read_line(&mut reply).is_ok_and(|n| n > 0) {
+                    if let Ok(r) = serde_json::from_str::<ReplyLine>(&reply) {
+                        return r.into_outcome().map_err(ClientError::Daemon);
+                    }
+                }
+            }
+            return Err(io(e));
+        }
         loop {
             let mut reply = String::new();
             let n = self.reader.read_line(&mut reply).map_err(io)?;

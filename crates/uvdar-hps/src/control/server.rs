@@ -3,9 +3,18 @@
 //!
 //! The server only moves bytes and enforces limits; it hands complete, decoded requests to the
 //! event loop and takes replies back, possibly later (a `grab` is answered when its frames are
-//! saved). Nothing a client sends can make it panic or grow without bound: a line longer than the
-//! limit gets a `too_large` reply and the connection is closed, a client that does not read its
-//! replies is dropped once a bounded output buffer is full, and idle clients time out.
+//! saved). Nothing a client sends can make it panic, grow without bound or starve the frame path:
+//!
+//! - a line longer than the limit gets a `too_large` reply and the connection is closed;
+//! - every reply (error replies included) counts against a bounded output buffer, and a client
+//!   that does not read its replies is dropped once it is full;
+//! - each client is read for at most [`READ_BUDGET`] bytes and [`LINE_BUDGET`] lines (blank lines
+//!   included) per loop turn; the rest waits for the next turn ([`ControlServer::resume`]), so the
+//!   loop gets back to the interrupts after a bounded amount of work whatever clients send;
+//! - a client is idle while it sends no complete valid request (blank lines and malformed
+//!   requests do not count); idle clients time out, and when every slot is taken the longest-idle
+//!   client makes room for a new one. A connection that cannot be given a slot gets one
+//!   `unavailable` reply.
 
 use std::collections::HashMap;
 use std::io::{self, Read, Write};
@@ -20,7 +29,16 @@ use serde_json::Value;
 use super::protocol::{decode_request, ControlError, ErrorCode, ReplyLine};
 
 /// Output a client may leave unread before it is disconnected.
-const MAX_PENDING_OUTPUT: usize = 1 << 20;
+pub const MAX_PENDING_OUTPUT: usize = 1 << 20;
+/// Bytes read from one client per loop turn.
+pub const READ_BUDGET: usize = 16 * 1024;
+/// Lines (blank and malformed ones included) handled for one client per loop turn.
+pub const LINE_BUDGET: usize = 32;
+/// Lines per second one client may send (blank and malformed ones included); more wait in the
+/// socket's buffer, which blocks the sender.
+pub const LINE_RATE: f64 = 500.0;
+/// Lines a client may send at once before [`LINE_RATE`] applies.
+pub const LINE_BURST: f64 = 64.0;
 
 /// Identifies a connected client (stable while it is connected).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -60,6 +78,29 @@ struct Client {
     owed: usize,
     /// Close once the output is flushed.
     closing: bool,
+    /// The last turn stopped at a budget: there may be unread input or unhandled lines.
+    backlog: bool,
+    /// Lines the client may still send now (token bucket of [`LINE_RATE`], [`LINE_BURST`]).
+    tokens: f64,
+    /// When `tokens` was last refilled.
+    refilled: Instant,
+}
+
+impl Client {
+    fn refill(&mut self, now: Instant) {
+        let dt = now.saturating_duration_since(self.refilled).as_secs_f64();
+        self.tokens = (self.tokens + dt * LINE_RATE).min(LINE_BURST);
+        self.refilled = now;
+    }
+
+    /// When the client's backlog may be served again.
+    fn resume_at(&self) -> Option<Instant> {
+        if !self.backlog {
+            return None;
+        }
+        let missing = (1.0 - self.tokens).max(0.0);
+        Some(self.refilled + Duration::from_secs_f64(missing / LINE_RATE))
+    }
 }
 
 /// The listening socket and its clients.
@@ -74,22 +115,15 @@ pub struct ControlServer {
 }
 
 impl ControlServer {
-    /// Bind `path` (mode 0660), replacing a stale socket file but never a live daemon's socket.
+    /// Bind `path` (mode 0660). A stale socket (a socket file nobody answers on) is replaced;
+    /// a live daemon's socket or anything that is not a socket is a start-up error.
     pub fn bind(
         path: &Path,
         limits: Limits,
         registry: &Registry,
         listener_token: Token,
     ) -> io::Result<Self> {
-        if path.exists() {
-            if std::os::unix::net::UnixStream::connect(path).is_ok() {
-                return Err(io::Error::new(
-                    io::ErrorKind::AddrInUse,
-                    format!("another daemon is listening on {}", path.display()),
-                ));
-            }
-            std::fs::remove_file(path)?;
-        }
+        remove_stale_socket(path)?;
         let mut listener = UnixListener::bind(path)?;
         std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o660))?;
         registry.register(&mut listener, listener_token, Interest::READABLE)?;
@@ -113,13 +147,30 @@ impl ControlServer {
         self.clients.len()
     }
 
-    /// Handle readiness of `token`; returns the complete requests received.
+    /// Handle readiness of `token`; returns the complete requests received (within the
+    /// per-turn budgets).
     pub fn ready(&mut self, registry: &Registry, token: Token, now: Instant) -> Vec<Incoming> {
         let mut out = Vec::new();
         if token == self.listener_token {
             self.accept(registry, now);
         } else {
             self.service(registry, token, now, &mut out);
+        }
+        out
+    }
+
+    /// Go on with the clients whose last turn stopped at a budget and whose rate allows more
+    /// (one more budget each); [`ControlServer::next_deadline`] says when that is due.
+    pub fn resume(&mut self, registry: &Registry, now: Instant) -> Vec<Incoming> {
+        let mut out = Vec::new();
+        let tokens: Vec<Token> = self
+            .clients
+            .iter()
+            .filter(|(_, c)| c.resume_at().is_some_and(|at| at <= now))
+            .map(|(t, _)| *t)
+            .collect();
+        for t in tokens {
+            self.service(registry, t, now, &mut out);
         }
         out
     }
@@ -135,16 +186,12 @@ impl ControlServer {
                 }
             };
             log_peer(&stream);
-            if self.clients.len() >= self.limits.max_clients {
+            if self.clients.len() >= self.limits.max_clients && !self.evict_idle(registry) {
                 tracing::warn!(
                     max = self.limits.max_clients,
                     "too many control clients, refusing"
                 );
-                let line = ReplyLine::encode(
-                    None,
-                    Err(ControlError::unavailable("too many control clients")),
-                );
-                let _ = stream.write(&line);
+                refuse(&mut stream, "too many control clients");
                 continue;
             }
             let token = Token(self.next_token);
@@ -162,9 +209,35 @@ impl ControlServer {
                 last_activity: now,
                 owed: 0,
                 closing: false,
+                backlog: false,
+                tokens: LINE_BURST,
+                refilled: now,
             };
             self.clients.insert(token, client);
         }
+    }
+
+    /// Disconnect the longest-idle client that owes no reply, to make room; false if every
+    /// client waits for a deferred reply.
+    fn evict_idle(&mut self, registry: &Registry) -> bool {
+        let Some(token) = self
+            .clients
+            .iter()
+            .filter(|(_, c)| c.owed == 0)
+            .min_by_key(|(_, c)| c.last_activity)
+            .map(|(t, _)| *t)
+        else {
+            return false;
+        };
+        tracing::info!("control slots full, disconnecting the longest-idle client");
+        if let Some(c) = self.clients.get_mut(&token) {
+            let e = ControlError::unavailable("disconnected to make room for another client");
+            c.output.extend_from_slice(&ReplyLine::encode(None, Err(e)));
+            c.closing = true;
+        }
+        self.flush(registry, token);
+        self.drop_client(registry, token);
+        true
     }
 
     fn service(
@@ -178,28 +251,51 @@ impl ControlServer {
         let Some(c) = self.clients.get_mut(&token) else {
             return;
         };
+        c.refill(now);
+        // Whole lines only: the bucket's fraction stays for the next turn.
+        let allowed = (c.tokens.floor() as usize).min(LINE_BUDGET);
+        let mut budget = Budget { lines: allowed };
+        // Lines left over from the last turn first.
+        extract_lines(c, token, max, now, &mut budget, out);
         let mut eof = false;
+        let mut read = 0;
         let mut buf = [0u8; 4096];
-        while !c.closing {
+        let mut drained = false;
+        while !c.closing && budget.lines > 0 && read < READ_BUDGET {
             match c.stream.read(&mut buf) {
                 Ok(0) => {
                     eof = true;
+                    drained = true;
                     break;
                 }
-                Ok(n) => c.input.extend_from_slice(&buf[..n]),
-                Err(e) if e.kind() == io::ErrorKind::WouldBlock => break,
+                Ok(n) => {
+                    read += n;
+                    c.input.extend_from_slice(&buf[..n]);
+                }
+                Err(e) if e.kind() == io::ErrorKind::WouldBlock => {
+                    drained = true;
+                    break;
+                }
                 Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
                 Err(_) => {
                     eof = true;
+                    drained = true;
                     break;
                 }
             }
             // Frame as we go so that a flood is cut at the limit instead of buffered.
-            extract_lines(c, token, max, now, out);
+            extract_lines(c, token, max, now, &mut budget, out);
         }
-        extract_lines(c, token, max, now, out);
-        if eof && c.owed == 0 {
+        c.tokens -= (allowed - budget.lines) as f64;
+        let lines_left = c.input.contains(&b'\n');
+        c.backlog = !c.closing && (!drained || lines_left);
+        if eof && c.owed == 0 && !lines_left {
             c.closing = true;
+        }
+        if c.output.len() > MAX_PENDING_OUTPUT {
+            tracing::warn!("control client does not read its replies, disconnecting");
+            self.drop_client(registry, token);
+            return;
         }
         self.flush(registry, token);
     }
@@ -291,14 +387,16 @@ impl ControlServer {
         }
     }
 
-    /// When [`ControlServer::expire`] next has work, if ever.
+    /// When [`ControlServer::expire`] or [`ControlServer::resume`] next has work, if ever.
     pub fn next_deadline(&self) -> Option<Instant> {
         let timeout = self.limits.client_timeout;
-        self.clients
+        let idle = self
+            .clients
             .values()
             .filter(|c| c.owed == 0)
-            .map(|c| c.last_activity + timeout)
-            .min()
+            .map(|c| c.last_activity + timeout);
+        let backlog = self.clients.values().filter_map(Client::resume_at);
+        idle.chain(backlog).min()
     }
 
     fn drop_client(&mut self, registry: &Registry, token: Token) {
@@ -319,11 +417,28 @@ impl Drop for ControlServer {
     }
 }
 
-/// Split complete lines off `c.input`; enforce the size limit.
-fn extract_lines(c: &mut Client, token: Token, max: usize, now: Instant, out: &mut Vec<Incoming>) {
-    while let Some(pos) = c.input.iter().position(|&b| b == b'\n') {
+/// What one client may still do in this loop turn.
+#[derive(Debug)]
+struct Budget {
+    /// Lines left (blank and malformed lines count).
+    lines: usize,
+}
+
+/// Split complete lines off `c.input` while the budget lasts; enforce the size limit.
+fn extract_lines(
+    c: &mut Client,
+    token: Token,
+    max: usize,
+    now: Instant,
+    budget: &mut Budget,
+    out: &mut Vec<Incoming>,
+) {
+    while budget.lines > 0 && !c.closing {
+        let Some(pos) = c.input.iter().position(|&b| b == b'\n') else {
+            break;
+        };
+        budget.lines -= 1;
         let line: Vec<u8> = c.input.drain(..=pos).collect();
-        c.last_activity = now;
         let line = line.strip_suffix(b"\n").unwrap_or(&line);
         let line = line.strip_suffix(b"\r").unwrap_or(line);
         if line.len() > max {
@@ -334,14 +449,30 @@ fn extract_lines(c: &mut Client, token: Token, max: usize, now: Instant, out: &m
             continue;
         }
         match decode_request(line) {
-            Ok(r) => out.push(Incoming {
-                client: ClientId(token),
-                id: r.id,
-                cmd: r.cmd,
-                args: r.args,
-            }),
+            Ok(r) => {
+                // Only a complete valid request makes a client active.
+                c.last_activity = now;
+                out.push(Incoming {
+                    client: ClientId(token),
+                    id: r.id,
+                    cmd: r.cmd,
+                    args: r.args,
+                });
+            }
             Err((id, e)) => c.output.extend_from_slice(&ReplyLine::encode(id, Err(e))),
         }
+    }
+    if c.closing {
+        return;
+    }
+    // A partial line longer than the limit can never become a valid request.
+    let partial = c
+        .input
+        .iter()
+        .rposition(|&b| b == b'\n')
+        .map_or(c.input.len(), |p| c.input.len() - p - 1);
+    if partial > max {
+        too_large(c, max);
     }
     if c.input.len() > max {
         too_large(c, max);
@@ -357,6 +488,45 @@ fn too_large(c: &mut Client, max: usize) {
     c.output.extend_from_slice(&ReplyLine::encode(None, Err(e)));
     c.input.clear();
     c.closing = true;
+}
+
+/// Answer a connection that gets no slot with one `unavailable` reply and close it.
+fn refuse(stream: &mut UnixStream, why: &str) {
+    let line = ReplyLine::encode(None, Err(ControlError::unavailable(why)));
+    // A fresh socket's send buffer takes one short line; nothing to retry if it does not.
+    let _ = stream.write(&line);
+    let _ = stream.shutdown(std::net::Shutdown::Write);
+}
+
+/// Make `path` free for the listener: nothing there, or a stale socket (removed). A socket a
+/// daemon answers on, or a file of any other type, is an error and is left alone.
+fn remove_stale_socket(path: &Path) -> io::Result<()> {
+    use std::os::unix::fs::FileTypeExt;
+    let meta = match std::fs::symlink_metadata(path) {
+        Ok(m) => m,
+        Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(e),
+    };
+    if !meta.file_type().is_socket() {
+        return Err(io::Error::new(
+            io::ErrorKind::AlreadyExists,
+            format!(
+                "{} exists and is not a socket; refusing to replace it",
+                path.display()
+            ),
+        ));
+    }
+    match std::os::unix::net::UnixStream::connect(path) {
+        Ok(_) => Err(io::Error::new(
+            io::ErrorKind::AddrInUse,
+            format!("another daemon is listening on {}", path.display()),
+        )),
+        Err(e) if e.kind() == io::ErrorKind::ConnectionRefused => {
+            tracing::info!(path = %path.display(), "removing a stale control socket");
+            std::fs::remove_file(path)
+        }
+        Err(e) => Err(e),
+    }
 }
 
 fn log_peer(stream: &UnixStream) {

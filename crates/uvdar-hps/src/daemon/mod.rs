@@ -200,7 +200,8 @@ impl<B: Backend> Daemon<B> {
                 }
             }
             let now = Instant::now();
-            let mut requests = Vec::new();
+            // Clients cut at their per-turn budget or rate go on (`next_deadline` woke us).
+            let mut requests = self.server.resume(self.poll.registry(), now);
             let mut fatal = None;
             let mut irq_ready = std::mem::take(&mut irq_pending);
             for ev in events.iter() {
