@@ -242,8 +242,14 @@ pub struct ControlConfig {
     pub max_request_bytes: usize,
     /// A client that sends no complete request for this long is disconnected.
     pub client_timeout_ms: u64,
-    /// Further connections beyond this many are refused.
+    /// Further connections beyond this many are refused (after the longest-idle client made
+    /// room).
     pub max_clients: usize,
+    /// Members of this group (name or numeric gid; empty: none) may change state over the
+    /// socket, besides root and the daemon's own user. Reading state needs the socket's group.
+    pub admin_group: String,
+    /// `play` reads replay input from here (or from the recordings directory).
+    pub replay_directory: PathBuf,
 }
 
 impl Default for ControlConfig {
@@ -253,6 +259,8 @@ impl Default for ControlConfig {
             max_request_bytes: 64 * 1024,
             client_timeout_ms: 5000,
             max_clients: 16,
+            admin_group: String::new(),
+            replay_directory: "/var/lib/uvdar/replay".into(),
         }
     }
 }

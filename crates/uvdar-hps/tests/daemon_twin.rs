@@ -93,10 +93,11 @@ mod tests {
         assert_eq!(code(e), ErrorCode::InvalidArgument);
         for bad in [
             json!({}),
-            json!({"frames": 0, "png": "/tmp/x"}),
+            json!({"frames": 0, "png": "x"}),
             json!({"frames": 5}),
-            json!({"frames": 1, "seconds": 1.0, "png": "/tmp/x"}),
-            json!({"frames": 2, "out": "/tmp/x.txt"}),
+            json!({"frames": 1, "seconds": 1.0, "png": "x"}),
+            json!({"frames": 2, "out": "x.txt"}),
+            json!({"frames": 2, "out": "x.mcap", "more": 1}),
         ] {
             assert_eq!(
                 code(h.call("grab", bad.clone()).unwrap_err()),
@@ -105,12 +106,29 @@ mod tests {
             );
         }
         let e = h
-            .call("play", json!({"path": "/nonexistent.mcap"}))
+            .call("play", json!({"path": "nonexistent.mcap"}))
             .unwrap_err();
         assert_eq!(code(e), ErrorCode::InvalidArgument);
+        // Paths outside the configured directories, or through a symlink out, are refused.
+        std::fs::create_dir_all(h.dir.path().join("rec")).unwrap();
+        std::os::unix::fs::symlink("/etc", h.dir.path().join("rec/etc")).unwrap();
+        for (cmd, args) in [
+            ("play", json!({"path": "/etc/passwd"})),
+            ("play", json!({"path": h.dir.path().join("rec/etc/passwd")})),
+            ("grab", json!({"frames": 1, "out": "/tmp/evil.mcap"})),
+            ("grab", json!({"frames": 1, "out": "../evil.mcap"})),
+            ("grab", json!({"frames": 1, "png": "etc/x"})),
+            ("record.start", json!({"dir": "/"})),
+        ] {
+            assert_eq!(
+                code(h.call(cmd, args.clone()).unwrap_err()),
+                ErrorCode::PermissionDenied,
+                "{cmd} {args}"
+            );
+        }
 
         // grab: the reply comes once the frames are written.
-        let png = h.dir.path().join("png");
+        let png = h.dir.path().join("rec").join("png");
         let mut c = h.client();
         let (tx, rx) = std::sync::mpsc::channel();
         let png2 = png.clone();
@@ -130,7 +148,7 @@ mod tests {
         assert_eq!(files, 3);
 
         // record: start, a second start is refused, stop finishes a readable file.
-        let dir = h.dir.path().join("rec2");
+        let dir = h.dir.path().join("rec").join("rec2");
         let file = h.call("record.start", json!({"dir": dir})).unwrap()["file"]
             .as_str()
             .unwrap()
@@ -158,7 +176,7 @@ mod tests {
         let h = Harness::start(Config::default());
         h.run_frames(5);
         // Three camera frames as PNGs (with LEDs in them), then replayed.
-        let png = h.dir.path().join("png");
+        let png = h.dir.path().join("rec").join("png");
         let mut c = h.client();
         let png2 = png.clone();
         let waiter = std::thread::spawn(move || c.call("grab", json!({"frames": 3, "png": png2})));
@@ -191,7 +209,7 @@ mod tests {
         assert_eq!(h.status()["source"], "camera");
         assert_eq!(
             code(
-                h.call("play", json!({"path": "/nonexistent-dir"}))
+                h.call("play", json!({"path": "nonexistent-dir"}))
                     .unwrap_err()
             ),
             ErrorCode::InvalidArgument

@@ -45,7 +45,9 @@ pub fn map_error(e: ClientError) -> CliError {
             ErrorCode::BadRequest | ErrorCode::TooLarge | ErrorCode::UnsupportedVersion => {
                 CliError::failure(e.to_string())
             }
-            ErrorCode::Unavailable | ErrorCode::Failed => CliError::failure(e.to_string()),
+            ErrorCode::Unavailable | ErrorCode::Failed | ErrorCode::PermissionDenied => {
+                CliError::failure(e.to_string())
+            }
         },
     }
 }

@@ -21,7 +21,8 @@ pub struct GrabArgs {
     /// Capture for this many seconds (at most 16.6).
     #[arg(long)]
     pub seconds: Option<f64>,
-    /// Write one MCAP file with /camera/image (default: grab.mcap).
+    /// Write one MCAP file with /camera/image (default: grab.mcap in the daemon's recordings
+    /// directory; paths must lie inside it).
     #[arg(long, value_name = "FILE.mcap")]
     pub out: Option<PathBuf>,
     /// Write frame_NNNNNN.png files into DIR instead.
@@ -44,7 +45,8 @@ pub fn run(args: GrabArgs) -> CliResult {
     match (args.out, args.png) {
         (_, Some(d)) => a["png"] = json!(absolute(d)),
         (Some(f), None) => a["out"] = json!(absolute(f)),
-        (None, None) => a["out"] = json!(absolute("grab.mcap".into())),
+        // Relative: the daemon puts it in its recordings directory.
+        (None, None) => a["out"] = json!("grab.mcap"),
     }
     let mut client = args.control.connect(TIMEOUT)?;
     // The reply comes when the frames are written: up to ~17 s of frames plus encoding.

@@ -26,7 +26,8 @@ use mio::net::{UnixListener, UnixStream};
 use mio::{Interest, Registry, Token};
 use serde_json::Value;
 
-use super::protocol::{decode_request, ControlError, ErrorCode, ReplyLine};
+use super::auth::{Peer, Policy};
+use super::protocol::{decode_request, Command, ControlError, ErrorCode, ReplyLine};
 
 /// Output a client may leave unread before it is disconnected.
 pub const MAX_PENDING_OUTPUT: usize = 1 << 20;
@@ -51,10 +52,8 @@ pub struct Incoming {
     pub client: ClientId,
     /// The request id, echoed in the reply.
     pub id: Option<u64>,
-    /// Command name.
-    pub cmd: String,
-    /// Command arguments.
-    pub args: Value,
+    /// The command (parsed and authorised at the socket).
+    pub command: Command,
 }
 
 /// Limits applied to every client.
@@ -64,13 +63,17 @@ pub struct Limits {
     pub max_request_bytes: usize,
     /// Idle clients without an outstanding reply are disconnected after this.
     pub client_timeout: Duration,
-    /// Connections beyond this are closed at once.
+    /// Connections beyond this are closed at once (after the longest-idle client made room).
     pub max_clients: usize,
+    /// Members of this group may change state (besides root and the daemon's user).
+    pub admin_gid: Option<u32>,
 }
 
 #[derive(Debug)]
 struct Client {
     stream: UnixStream,
+    /// Credentials (None: unknown, only root-equivalent checks fail closed).
+    peer: Option<Peer>,
     input: Vec<u8>,
     output: Vec<u8>,
     last_activity: Instant,
@@ -112,6 +115,7 @@ pub struct ControlServer {
     clients: HashMap<Token, Client>,
     next_token: usize,
     limits: Limits,
+    policy: Policy,
 }
 
 impl ControlServer {
@@ -127,7 +131,13 @@ impl ControlServer {
         let mut listener = UnixListener::bind(path)?;
         std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o660))?;
         registry.register(&mut listener, listener_token, Interest::READABLE)?;
+        let policy = Policy {
+            daemon_uid: nix::unistd::geteuid().as_raw(),
+            socket_gid: std::os::unix::fs::MetadataExt::gid(&std::fs::metadata(path)?),
+            admin_gid: limits.admin_gid,
+        };
         Ok(Self {
+            policy,
             listener,
             listener_token,
             path: path.to_owned(),
@@ -185,7 +195,8 @@ impl ControlServer {
                     return;
                 }
             };
-            log_peer(&stream);
+            let peer = Peer::of(&stream);
+            log_peer(peer.as_ref());
             if self.clients.len() >= self.limits.max_clients && !self.evict_idle(registry) {
                 tracing::warn!(
                     max = self.limits.max_clients,
@@ -204,6 +215,7 @@ impl ControlServer {
             }
             let client = Client {
                 stream,
+                peer,
                 input: Vec::new(),
                 output: Vec::new(),
                 last_activity: now,
@@ -248,6 +260,7 @@ impl ControlServer {
         out: &mut Vec<Incoming>,
     ) {
         let max = self.limits.max_request_bytes;
+        let policy = &self.policy;
         let Some(c) = self.clients.get_mut(&token) else {
             return;
         };
@@ -256,7 +269,7 @@ impl ControlServer {
         let allowed = (c.tokens.floor() as usize).min(LINE_BUDGET);
         let mut budget = Budget { lines: allowed };
         // Lines left over from the last turn first.
-        extract_lines(c, token, max, now, &mut budget, out);
+        extract_lines(c, token, max, now, policy, &mut budget, out);
         let mut eof = false;
         let mut read = 0;
         let mut buf = [0u8; 4096];
@@ -284,7 +297,7 @@ impl ControlServer {
                 }
             }
             // Frame as we go so that a flood is cut at the limit instead of buffered.
-            extract_lines(c, token, max, now, &mut budget, out);
+            extract_lines(c, token, max, now, policy, &mut budget, out);
         }
         c.tokens -= (allowed - budget.lines) as f64;
         let lines_left = c.input.contains(&b'\n');
@@ -430,6 +443,7 @@ fn extract_lines(
     token: Token,
     max: usize,
     now: Instant,
+    policy: &Policy,
     budget: &mut Budget,
     out: &mut Vec<Incoming>,
 ) {
@@ -452,12 +466,26 @@ fn extract_lines(
             Ok(r) => {
                 // Only a complete valid request makes a client active.
                 c.last_activity = now;
-                out.push(Incoming {
-                    client: ClientId(token),
-                    id: r.id,
-                    cmd: r.cmd,
-                    args: r.args,
-                });
+                let allowed = c
+                    .peer
+                    .as_ref()
+                    .is_some_and(|p| policy.allows(p, r.command.class()));
+                if allowed {
+                    out.push(Incoming {
+                        client: ClientId(token),
+                        id: r.id,
+                        command: r.command,
+                    });
+                } else {
+                    let peer = c.peer.clone().unwrap_or_default();
+                    let e = Policy::denied(&peer, r.command.name());
+                    tracing::warn!(
+                        uid = peer.uid,
+                        cmd = r.command.name(),
+                        "control command refused"
+                    );
+                    c.output.extend_from_slice(&ReplyLine::encode(r.id, Err(e)));
+                }
             }
             Err((id, e)) => c.output.extend_from_slice(&ReplyLine::encode(id, Err(e))),
         }
@@ -529,15 +557,14 @@ fn remove_stale_socket(path: &Path) -> io::Result<()> {
     }
 }
 
-fn log_peer(stream: &UnixStream) {
-    use nix::sys::socket::{getsockopt, sockopt::PeerCredentials};
-    match getsockopt(stream, PeerCredentials) {
-        Ok(cred) => tracing::info!(
-            pid = cred.pid(),
-            uid = cred.uid(),
-            gid = cred.gid(),
+fn log_peer(peer: Option<&Peer>) {
+    match peer {
+        Some(p) => tracing::info!(
+            pid = p.pid,
+            uid = p.uid,
+            gid = p.gid,
             "control client connected"
         ),
-        Err(e) => tracing::info!(error = %e, "control client connected (credentials unavailable)"),
+        None => tracing::info!("control client connected (credentials unavailable)"),
     }
 }

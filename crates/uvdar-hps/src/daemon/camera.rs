@@ -10,14 +10,13 @@
 
 use std::path::{Path, PathBuf};
 
-use serde::Deserialize;
 use serde_json::{json, Value};
 
 use super::backend::Backend;
 use super::Daemon;
 use crate::camera::mt9v034::{check_exposure, CameraError, CHIP_VERSION};
 use crate::camera::{open_bus, Flip, Mt9v034};
-use crate::control::protocol::{args, ControlError};
+use crate::control::protocol::{AecArgs, Command, ControlError, ExposureArgs, FlipArgs};
 
 /// The camera as the daemon holds it: the sensor when it answered, else why not.
 #[derive(Debug)]
@@ -114,56 +113,24 @@ impl CameraLink {
     }
 }
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ExposureArgs {
-    rows: Option<i64>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct AecArgs {
-    on: Option<bool>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct FlipArgs {
-    mode: Option<String>,
-}
-
 impl<B: Backend> Daemon<B> {
     /// `camera.exposure`, `camera.aec`, `camera.flip` (without a value: report) and `camera.get`.
-    pub(super) fn cmd_camera(&mut self, cmd: &str, a: Value) -> Result<Value, ControlError> {
+    pub(super) fn cmd_camera(&mut self, cmd: Command) -> Result<Value, ControlError> {
         let cam = &mut self.camera;
         match cmd {
-            "camera.get" => {}
-            "camera.exposure" => {
-                let a: ExposureArgs = args(cmd, a)?;
-                if let Some(rows) = a.rows {
-                    check_exposure(rows).map_err(|e| ControlError::invalid(e.to_string()))?;
-                    cam.with(|s| s.set_exposure(rows))?;
-                }
+            Command::CameraExposure(ExposureArgs { rows: Some(rows) }) => {
+                check_exposure(rows).map_err(|e| ControlError::invalid(e.to_string()))?;
+                cam.with(|s| s.set_exposure(rows))?;
             }
-            "camera.aec" => {
-                let a: AecArgs = args(cmd, a)?;
-                if let Some(on) = a.on {
-                    cam.with(|s| s.set_aec(on))?;
-                }
+            Command::CameraAec(AecArgs { on: Some(on) }) => {
+                cam.with(|s| s.set_aec(on))?;
             }
-            "camera.flip" => {
-                let a: FlipArgs = args(cmd, a)?;
-                if let Some(mode) = a.mode {
-                    let f = Flip::parse(&mode).map_err(|e| ControlError::invalid(e.to_string()))?;
-                    cam.with(|s| s.set_flip(f))?;
-                }
+            Command::CameraFlip(FlipArgs { mode: Some(mode) }) => {
+                let f = Flip::parse(&mode).map_err(|e| ControlError::invalid(e.to_string()))?;
+                cam.with(|s| s.set_flip(f))?;
             }
-            other => {
-                return Err(ControlError::new(
-                    crate::control::protocol::ErrorCode::UnknownCommand,
-                    format!("unknown command {other:?}"),
-                ))
-            }
+            // camera.get, the setters without a value, and anything else routed here only read.
+            _ => {}
         }
         cam.state()
     }

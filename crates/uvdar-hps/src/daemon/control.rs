@@ -7,7 +7,6 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use serde::Deserialize;
 use serde_json::{json, Value};
 
 use super::backend::Backend;
@@ -15,62 +14,32 @@ use super::grab::{Grab, GrabOutput};
 use super::play::Player;
 use super::recording::SessionInfo;
 use super::Daemon;
-use crate::control::protocol::{args, ControlError, ErrorCode, PROTOCOL_VERSION};
+use crate::control::auth::confine;
+use crate::control::protocol::{
+    Command, ControlError, GrabArgs, PlayArgs, RecordStartArgs, ThresholdSetArgs, PROTOCOL_VERSION,
+};
 use crate::control::server::Incoming;
 use crate::status::Status;
-
-/// Arguments of `threshold.set` (wide integers so that out-of-range values get our message).
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ThresholdSet {
-    marker: Option<i64>,
-    diff: Option<i64>,
-    sun: Option<i64>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RecordStart {
-    dir: Option<PathBuf>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct GrabArgs {
-    frames: Option<u64>,
-    seconds: Option<f64>,
-    out: Option<PathBuf>,
-    png: Option<PathBuf>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct PlayArgs {
-    path: PathBuf,
-    #[serde(default, rename = "loop")]
-    looped: bool,
-    fps: Option<f64>,
-}
 
 /// Most frames one `grab` may take (about 17 s at 60 FPS; keeps a mistyped number harmless).
 const GRAB_MAX_FRAMES: u64 = 1000;
 
 impl<B: Backend> Daemon<B> {
     pub(super) fn handle_request(&mut self, r: Incoming, now: Instant) {
-        tracing::debug!(cmd = %r.cmd, "control request");
-        let outcome = match r.cmd.as_str() {
-            "hello" => Ok(json!({
+        tracing::debug!(cmd = r.command.name(), "control request");
+        let outcome = match r.command {
+            Command::Hello(_) => Ok(json!({
                 "protocol": PROTOCOL_VERSION,
                 "version": env!("CARGO_PKG_VERSION"),
                 "pid": std::process::id(),
             })),
-            "status" => serde_json::to_value(self.status(now))
+            Command::Status(_) => serde_json::to_value(self.status(now))
                 .map_err(|e| ControlError::failed(e.to_string())),
-            "threshold.get" => Ok(thresholds_json(self.thresholds)),
-            "threshold.set" => self.cmd_threshold_set(r.args),
-            "record.start" => self.cmd_record_start(r.args),
-            "record.stop" => self.cmd_record_stop(),
-            "grab" => match self.cmd_grab(r.args, now) {
+            Command::ThresholdGet(_) => Ok(thresholds_json(self.thresholds)),
+            Command::ThresholdSet(a) => self.cmd_threshold_set(a),
+            Command::RecordStart(a) => self.cmd_record_start(a),
+            Command::RecordStop(_) => self.cmd_record_stop(),
+            Command::Grab(a) => match self.cmd_grab(a, now) {
                 Ok(()) => {
                     let g = self.grab.as_mut().map(|g| g.set_requester(r.client, r.id));
                     if g.is_some() {
@@ -80,28 +49,26 @@ impl<B: Backend> Daemon<B> {
                 }
                 Err(e) => Err(e),
             },
-            "play" => self.cmd_play(r.args),
-            "play.stop" => {
+            Command::Play(a) => self.cmd_play(a),
+            Command::PlayStop(_) => {
                 let was = self.play.is_some();
                 self.stop_play();
                 Ok(json!({ "stopped": was }))
             }
-            "reload" => {
+            Command::Reload(_) => {
                 self.reload();
                 Ok(thresholds_json(self.thresholds))
             }
-            c if c.starts_with("camera.") => self.cmd_camera(c, r.args),
-            other => Err(ControlError::new(
-                ErrorCode::UnknownCommand,
-                format!("unknown command {other:?}"),
-            )),
+            c @ (Command::CameraGet(_)
+            | Command::CameraExposure(_)
+            | Command::CameraAec(_)
+            | Command::CameraFlip(_)) => self.cmd_camera(c),
         };
         self.server
             .reply(self.poll.registry(), r.client, r.id, outcome);
     }
 
-    fn cmd_threshold_set(&mut self, a: Value) -> Result<Value, ControlError> {
-        let a: ThresholdSet = args("threshold.set", a)?;
+    fn cmd_threshold_set(&mut self, a: ThresholdSetArgs) -> Result<Value, ControlError> {
         if a.marker.is_none() && a.diff.is_none() && a.sun.is_none() {
             return Err(ControlError::invalid(
                 "threshold.set needs marker, diff or sun",
@@ -116,11 +83,12 @@ impl<B: Backend> Daemon<B> {
         Ok(thresholds_json(t))
     }
 
-    fn cmd_record_start(&mut self, a: Value) -> Result<Value, ControlError> {
-        let a: RecordStart = args("record.start", a)?;
-        let dir = a
-            .dir
-            .unwrap_or_else(|| self.opts.config.recording.directory.clone());
+    fn cmd_record_start(&mut self, a: RecordStartArgs) -> Result<Value, ControlError> {
+        let base = self.opts.config.recording.directory.clone();
+        let dir = match a.dir {
+            Some(d) => confine(&base, &d, "record.start dir")?,
+            None => base,
+        };
         let file = self
             .start_recording(&dir)
             .map_err(ControlError::unavailable)?;
@@ -148,17 +116,10 @@ impl<B: Backend> Daemon<B> {
             .start(dir, &rec, self.opts.config.pipeline.recorder_queue, &info)
     }
 
-    fn cmd_grab(&mut self, a: Value, now: Instant) -> Result<(), ControlError> {
-        let a: GrabArgs = args("grab", a)?;
+    fn cmd_grab(&mut self, a: GrabArgs, now: Instant) -> Result<(), ControlError> {
         if self.grab.is_some() {
             return Err(ControlError::unavailable("a grab is already running"));
         }
-        let output = match (a.out, a.png) {
-            (Some(_), Some(_)) => return Err(ControlError::invalid("give either out or png")),
-            (Some(f), None) => GrabOutput::Mcap(f),
-            (None, Some(d)) => GrabOutput::Png(d),
-            (None, None) => return Err(ControlError::invalid("grab needs out or png")),
-        };
         let (frames, seconds) = match (a.frames, a.seconds) {
             (Some(n), None) if (1..=GRAB_MAX_FRAMES).contains(&n) => (n, None),
             (Some(n), None) => {
@@ -180,6 +141,13 @@ impl<B: Backend> Daemon<B> {
                 ))
             }
         };
+        let base = self.opts.config.recording.directory.clone();
+        let output = match (a.out, a.png) {
+            (Some(_), Some(_)) => return Err(ControlError::invalid("give either out or png")),
+            (Some(f), None) => GrabOutput::Mcap(confine(&base, &f, "grab out")?),
+            (None, Some(d)) => GrabOutput::Png(confine(&base, &d, "grab png")?),
+            (None, None) => return Err(ControlError::invalid("grab needs out or png")),
+        };
         let g = Grab::start(
             output,
             frames,
@@ -199,8 +167,11 @@ impl<B: Backend> Daemon<B> {
         }
     }
 
-    fn cmd_play(&mut self, a: Value) -> Result<Value, ControlError> {
-        let a: PlayArgs = args("play", a)?;
+    fn cmd_play(&mut self, a: PlayArgs) -> Result<Value, ControlError> {
+        // Replays come from the replay directory or from the daemon's own recordings.
+        let c = &self.opts.config;
+        let path = confine(&c.control.replay_directory, &a.path, "play path")
+            .or_else(|e| confine(&c.recording.directory, &a.path, "play path").map_err(|_| e))?;
         if let Some(fps) = a.fps {
             if !(fps > 0.0 && fps <= 240.0) {
                 return Err(ControlError::invalid(format!(
@@ -213,7 +184,7 @@ impl<B: Backend> Daemon<B> {
                 "already playing; play.stop first",
             ));
         }
-        let mut player = Player::open(&a.path, a.looped, a.fps).map_err(ControlError::invalid)?;
+        let mut player = Player::open(&path, a.looped, a.fps).map_err(ControlError::invalid)?;
         let frames = player.len();
         self.backend
             .set_replay(true)

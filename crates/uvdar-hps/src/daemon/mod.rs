@@ -99,6 +99,8 @@ impl<B: Backend> Daemon<B> {
             max_request_bytes: c.max_request_bytes,
             client_timeout: Duration::from_millis(c.client_timeout_ms),
             max_clients: c.max_clients,
+            admin_gid: crate::control::auth::resolve_group(&c.admin_group)
+                .map_err(DaemonError::Config)?,
         };
         let server = ControlServer::bind(&opts.control_socket, limits, poll.registry(), CONTROL)
             .map_err(|source| DaemonError::Control {
