@@ -158,7 +158,8 @@ impl Recording {
 
     /// Calls `f` for every metadata record and message, in file order, checking chunk CRCs.
     ///
-    /// Fails with [`ReadError::Foreign`] when no message or channel is on a UVDAR topic.
+    /// Fails with [`ReadError::Foreign`] when no message or channel is on a UVDAR topic and the
+    /// file has no `uvdar` metadata record.
     pub fn scan(
         &self,
         mut f: impl FnMut(Event<'_>) -> Result<(), ReadError>,
@@ -188,10 +189,15 @@ impl Recording {
                     ours |= Topic::from_name(&c.topic).is_some();
                     topics.insert(c.id, c.topic);
                 }
-                Record::Metadata(m) => f(Event::Metadata {
-                    name: &m.name,
-                    map: &m.metadata,
-                })?,
+                Record::Metadata(m) => {
+                    // Our start-of-file metadata marks a recording even before any channel
+                    // (one stopped before its first frame is valid and empty).
+                    ours |= m.name == "uvdar";
+                    f(Event::Metadata {
+                        name: &m.name,
+                        map: &m.metadata,
+                    })?
+                }
                 Record::Message { header, data } => {
                     let Some(name) = topics.get(&header.channel_id) else {
                         let detail = format!("message on unknown channel {}", header.channel_id);

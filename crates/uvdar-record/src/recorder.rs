@@ -16,6 +16,8 @@ use crate::writer::{RecordingWriter, WriterStats};
 
 /// Write buffer in front of the file: large writes suit the SD card and keep syscalls rare.
 const WRITE_BUFFER: usize = 256 << 10;
+/// Counters tried on the first part's name before creating a recording fails.
+const MAX_NAME_ATTEMPTS: u32 = 1000;
 
 type FileWriter = RecordingWriter<BufWriter<Counted<Box<dyn Sink>>>>;
 
@@ -147,6 +149,29 @@ impl<S: Storage> Recorder<S> {
         Ok(r)
     }
 
+    /// Create the next part's file, never over an existing one: when the first part's name is
+    /// taken (two recordings started within one second), the stem gets a counter (`-1`, `-2`…).
+    fn create_part(&mut self) -> Result<(PathBuf, Box<dyn Sink>), RecordError> {
+        let base = self.stem.clone();
+        let mut attempt = 0u32;
+        loop {
+            let name = format!("{}-{:03}.mcap", self.stem, self.part);
+            let path = self.storage.path_of(&name);
+            match self.storage.create(&name) {
+                Ok(sink) => return Ok((path, sink)),
+                Err(e)
+                    if e.kind() == std::io::ErrorKind::AlreadyExists
+                        && self.part == 0
+                        && attempt < MAX_NAME_ATTEMPTS =>
+                {
+                    attempt += 1;
+                    self.stem = format!("{base}-{attempt}");
+                }
+                Err(source) => return Err(RecordError::Create { path, source }),
+            }
+        }
+    }
+
     fn free_bytes(&self) -> Result<u64, RecordError> {
         self.storage
             .free_bytes()
@@ -157,15 +182,7 @@ impl<S: Storage> Recorder<S> {
     }
 
     fn open_next(&mut self) -> Result<(), RecordError> {
-        let name = format!("{}-{:03}.mcap", self.stem, self.part);
-        let path = self.storage.path_of(&name);
-        let sink = self
-            .storage
-            .create(&name)
-            .map_err(|source| RecordError::Create {
-                path: path.clone(),
-                source,
-            })?;
+        let (path, sink) = self.create_part()?;
         let (counted, size) = Counted::new(sink);
         let mut meta = self.meta.clone();
         meta.extra.insert("part".into(), self.part.to_string());

@@ -41,7 +41,11 @@ impl DirStorage {
 
 impl Storage for DirStorage {
     fn create(&mut self, name: &str) -> io::Result<Box<dyn Sink>> {
-        let file = File::create(self.dir.join(name))?;
+        // O_EXCL: an existing file is never truncated (the caller picks another name).
+        let file = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(self.dir.join(name))?;
         Ok(Box::new(SyncFile {
             file,
             sync: self.sync,
