@@ -329,9 +329,10 @@ impl<B: Backend> Daemon<B> {
             let frame = p.detections.frame;
             // Reading a slot costs a 360 KB copy: only for the images the recorder keeps.
             let every = self.opts.config.recording.image_every.max(1);
-            let image = (frame % every == 0)
-                .then(|| self.pipeline.slot_of(frame))
-                .flatten()
+            let image = self
+                .pipeline
+                .slot_of(frame)
+                .filter(|_| self.recording.keep_image(every))
                 .and_then(|s| self.backend.frame(s));
             let truth = self.opts.truth.as_ref().map(|f| f(frame));
             let status = if self.last_status_record.elapsed() >= Duration::from_secs(1) {

@@ -29,6 +29,8 @@ pub struct Recording {
     reason: Option<String>,
     messages: u64,
     dropped_before: u64,
+    /// Images available since the session started (for `image_every`).
+    images_seen: u64,
 }
 
 /// What the daemon knows when a file starts (the recorder's metadata record).
@@ -59,6 +61,15 @@ impl Recording {
         self.handle.is_some()
     }
 
+    /// Whether to keep the next available image under `image_every = every`. Counting the
+    /// images that exist (rather than frame numbers) keeps 1 in `every` of them even when some
+    /// frames have no image.
+    pub fn keep_image(&mut self, every: u32) -> bool {
+        let keep = self.images_seen % u64::from(every.max(1)) == 0;
+        self.images_seen += 1;
+        keep
+    }
+
     /// Start a session in `dir` with `settings`; refuses when one is open.
     pub fn start(
         &mut self,
@@ -77,7 +88,9 @@ impl Recording {
         let mut config = RecorderConfig::new(dir);
         config.writer.compression = Compression::parse(&settings.compression)
             .ok_or_else(|| format!("unknown compression {}", settings.compression))?;
-        config.writer.image_every = settings.image_every;
+        // `image_every` is applied once, by the daemon when it copies a slot (it sends only the
+        // images to keep): the writer stores every image it is given.
+        config.writer.image_every = 1;
         config.rotate_bytes = (settings.rotate_mib > 0).then_some(settings.rotate_mib << 20);
         config.rotate_duration =
             (settings.rotate_seconds > 0).then(|| Duration::from_secs(settings.rotate_seconds));
@@ -97,6 +110,7 @@ impl Recording {
         self.last_file = Some(file.clone());
         self.reason = None;
         self.dropped_before = 0;
+        self.images_seen = 0;
         self.handle = Some(handle);
         Ok(file)
     }
