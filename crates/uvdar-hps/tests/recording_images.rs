@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! `recording.image_every` is applied once (issue 17, item 7).
+//! `recording.image_every` is applied once (issue 17, item 7): the default keeps at least 95 %
+//! of every second image.
 #![cfg(feature = "twin")]
 
 mod common;
@@ -45,8 +46,6 @@ mod tests {
     }
 
     #[test]
-    #[ignore = "frames whose image is skipped or not joined (issue 17 item 8, issue 14) still \
-                cost images; enable with the pipeline redesign"]
     fn the_default_image_every_keeps_95_percent_of_every_second_image() {
         let (frames, images) = images_of(2, 120);
         let expected = frames / 2;
