@@ -45,7 +45,7 @@ pub enum ConfigError {
         /// The value given, as text.
         value: String,
         /// Why it is refused.
-        reason: &'static str,
+        reason: String,
     },
 }
 
@@ -293,11 +293,22 @@ impl Default for PipelineConfig {
 impl Config {
     /// Read and validate a configuration file.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+        let bytes = std::fs::read(path).map_err(|source| ConfigError::Read {
             path: path.to_owned(),
             source,
         })?;
-        Self::parse(&text, path)
+        let text = std::str::from_utf8(&bytes).map_err(|e| {
+            let good = bytes.get(..e.valid_up_to()).unwrap_or_default();
+            // The valid prefix is UTF-8 by definition.
+            let (line, column) = line_column(std::str::from_utf8(good).unwrap_or(""), good.len());
+            ConfigError::Parse {
+                path: path.to_owned(),
+                line,
+                column,
+                message: "not valid UTF-8".into(),
+            }
+        })?;
+        Self::parse(text, path)
     }
 
     /// Parse and validate configuration text; `path` is only used in messages.
@@ -315,97 +326,203 @@ impl Config {
         Ok(config)
     }
 
-    /// Check the relations that serde cannot express.
+    /// The one validation of a parsed configuration, used by `config check`, `run` and
+    /// SIGHUP alike: every numeric key is checked against its documented range
+    /// (`config/uvdar.toml`), then the relations between keys. Each section validates itself;
+    /// a new section adds its own `validate` and one line here.
     pub fn validate(&self, path: &Path) -> Result<(), ConfigError> {
-        let invalid = |key, value: &dyn std::fmt::Display, reason| ConfigError::Invalid {
-            path: path.to_owned(),
+        let mut c = Check { path };
+        self.detection.validate(&mut c)?;
+        self.tracker.validate(&mut c)?;
+        self.recording.validate(&mut c)?;
+        self.control.validate(&mut c)?;
+        self.pipeline.validate(&mut c)?;
+        self.camera.validate(&mut c)?;
+        Ok(())
+    }
+}
+
+/// Validation context: builds [`ConfigError::Invalid`] for one file.
+#[derive(Debug)]
+pub struct Check<'a> {
+    path: &'a Path,
+}
+
+impl Check<'_> {
+    /// The error for `key = value`.
+    pub fn invalid(
+        &self,
+        key: &'static str,
+        value: &dyn std::fmt::Display,
+        reason: impl Into<String>,
+    ) -> ConfigError {
+        ConfigError::Invalid {
+            path: self.path.to_owned(),
             key,
             value: value.to_string(),
-            reason,
+            reason: reason.into(),
+        }
+    }
+
+    /// `key = value` must lie in `lo..=hi`.
+    pub fn range<T>(&self, key: &'static str, value: T, lo: T, hi: T) -> Result<(), ConfigError>
+    where
+        T: PartialOrd + std::fmt::Display + Copy,
+    {
+        if value < lo || value > hi {
+            return Err(self.invalid(key, &value, format!("must be in {lo}..={hi}")));
+        }
+        Ok(())
+    }
+}
+
+impl DetectionConfig {
+    /// Ranges of `[detection]`.
+    pub fn validate(&self, c: &mut Check<'_>) -> Result<(), ConfigError> {
+        let side = u32::try_from(fpga_regs::map::FRAME_WIDTH).unwrap_or(u32::MAX);
+        c.range(
+            "detection.concentration_distance",
+            self.concentration_distance,
+            0,
+            side,
+        )?;
+        c.range("detection.sun_distance", self.sun_distance, 0, side)?;
+        c.range("detection.max_markers", self.max_markers, 1, 4096)?;
+        c.range("detection.max_sun_points", self.max_sun_points, 0, 65_536)
+    }
+}
+
+impl TrackerConfig {
+    /// The HT4D parameters of this section (narrowing checked).
+    pub fn ht4d_params(&self) -> Result<ht4d::Params, String> {
+        let narrow = |name: &str, v: usize| {
+            u32::try_from(v).map_err(|_| format!("tracker.{name} = {v} is too large"))
         };
-        let d = &self.detection;
-        if d.max_markers == 0 {
-            return Err(invalid(
-                "detection.max_markers",
-                &d.max_markers,
-                "must be at least 1",
-            ));
-        }
-        let t = &self.tracker;
-        if t.results_every == 0 {
-            return Err(invalid(
-                "tracker.results_every",
-                &t.results_every,
-                "must be at least 1",
-            ));
-        }
-        if t.pitch_steps * t.yaw_steps > 256 {
-            return Err(invalid(
+        Ok(ht4d::Params {
+            accumulator_length: self.accumulator_length,
+            pitch_steps: self.pitch_steps,
+            yaw_steps: self.yaw_steps,
+            max_pixel_shift: narrow("max_pixel_shift", self.max_pixel_shift)?,
+            nullify_radius: narrow("nullify_radius", self.nullify_radius)?,
+            reasonable_radius: narrow("reasonable_radius", self.reasonable_radius)?,
+            allowed_ber_per_seq: narrow("allowed_ber_per_seq", self.allowed_ber_per_seq)?,
+            ..ht4d::Params::default()
+        })
+    }
+
+    /// Ranges of `[tracker]`, then the HT4D engine's own parameter checks (the sequences are
+    /// checked when the sequence file is read).
+    pub fn validate(&self, c: &mut Check<'_>) -> Result<(), ConfigError> {
+        c.range(
+            "tracker.accumulator_length",
+            self.accumulator_length,
+            2,
+            ht4d::config::MAX_ACCUMULATOR_LENGTH,
+        )?;
+        c.range(
+            "tracker.pitch_steps",
+            self.pitch_steps,
+            1,
+            ht4d::config::MAX_CELLS,
+        )?;
+        c.range(
+            "tracker.yaw_steps",
+            self.yaw_steps,
+            1,
+            ht4d::config::MAX_CELLS,
+        )?;
+        if self.pitch_steps * self.yaw_steps > ht4d::config::MAX_CELLS {
+            return Err(c.invalid(
                 "tracker.pitch_steps",
-                &t.pitch_steps,
+                &self.pitch_steps,
                 "pitch_steps × yaw_steps must not exceed 256",
             ));
         }
-        let r = &self.recording;
-        if !matches!(r.compression.as_str(), "lz4" | "zstd" | "none") {
-            return Err(invalid(
+        c.range("tracker.max_pixel_shift", self.max_pixel_shift, 1, 24)?;
+        c.range("tracker.nullify_radius", self.nullify_radius, 0, 64)?;
+        c.range("tracker.reasonable_radius", self.reasonable_radius, 0, 64)?;
+        c.range(
+            "tracker.allowed_ber_per_seq",
+            self.allowed_ber_per_seq,
+            0,
+            ht4d::config::MAX_ACCUMULATOR_LENGTH,
+        )?;
+        c.range("tracker.results_every", self.results_every, 1, 600)?;
+        let params = self
+            .ht4d_params()
+            .map_err(|e| c.invalid("tracker", &"parameters", e))?;
+        // The engine's checks on the parameters alone: one sequence as long as the
+        // accumulator stands in for the file.
+        let probe = vec![vec![true; self.accumulator_length]];
+        ht4d::Config::new(params, probe)
+            .map_err(|e| c.invalid("tracker", &"parameters", e.to_string()))?;
+        Ok(())
+    }
+}
+
+impl RecordingConfig {
+    /// Ranges of `[recording]`.
+    pub fn validate(&self, c: &mut Check<'_>) -> Result<(), ConfigError> {
+        if !matches!(self.compression.as_str(), "lz4" | "zstd" | "none") {
+            return Err(c.invalid(
                 "recording.compression",
-                &r.compression,
+                &self.compression,
                 "use lz4, zstd or none",
             ));
         }
-        if r.image_every == 0 {
-            return Err(invalid(
-                "recording.image_every",
-                &r.image_every,
-                "must be at least 1",
-            ));
-        }
-        let c = &self.control;
-        if c.max_request_bytes < 256 {
-            return Err(invalid(
-                "control.max_request_bytes",
-                &c.max_request_bytes,
-                "must be at least 256",
-            ));
-        }
-        if c.max_clients == 0 {
-            return Err(invalid(
-                "control.max_clients",
-                &c.max_clients,
-                "must be at least 1",
-            ));
-        }
-        let p = &self.pipeline;
-        if p.ring_slots < 2 {
-            return Err(invalid(
-                "pipeline.ring_slots",
-                &p.ring_slots,
-                "must be at least 2",
-            ));
-        }
-        if p.tracker_queue == 0 || p.recorder_queue == 0 {
-            return Err(invalid(
-                "pipeline.tracker_queue",
-                &p.tracker_queue,
-                "queues need 1 slot",
-            ));
-        }
-        if p.frame_timeout_ms < 20 {
-            return Err(invalid(
-                "pipeline.frame_timeout_ms",
-                &p.frame_timeout_ms,
-                "must be at least 20 (one frame is 16.7 ms)",
-            ));
-        }
-        if self.camera.address > 0x7F {
-            return Err(invalid(
-                "camera.address",
-                &self.camera.address,
-                "must be a 7-bit i2c address (0x00-0x7f)",
-            ));
-        }
+        c.range("recording.image_every", self.image_every, 1, 3600)?;
+        c.range("recording.rotate_mib", self.rotate_mib, 0, 1 << 20)?;
+        c.range(
+            "recording.rotate_seconds",
+            self.rotate_seconds,
+            0,
+            7 * 86_400,
+        )?;
+        c.range("recording.min_free_mib", self.min_free_mib, 0, 1 << 20)
+    }
+}
+
+impl ControlConfig {
+    /// Ranges of `[control]`; the admin group must exist.
+    pub fn validate(&self, c: &mut Check<'_>) -> Result<(), ConfigError> {
+        c.range(
+            "control.max_request_bytes",
+            self.max_request_bytes,
+            256,
+            16 << 20,
+        )?;
+        c.range(
+            "control.client_timeout_ms",
+            self.client_timeout_ms,
+            100,
+            3_600_000,
+        )?;
+        c.range("control.max_clients", self.max_clients, 1, 1024)?;
+        crate::control::auth::resolve_group(&self.admin_group)
+            .map_err(|e| c.invalid("control.admin_group", &self.admin_group, e))?;
         Ok(())
+    }
+}
+
+impl PipelineConfig {
+    /// Ranges of `[pipeline]`.
+    pub fn validate(&self, c: &mut Check<'_>) -> Result<(), ConfigError> {
+        c.range("pipeline.ring_slots", self.ring_slots, 2, 64)?;
+        c.range("pipeline.tracker_queue", self.tracker_queue, 1, 1024)?;
+        c.range("pipeline.recorder_queue", self.recorder_queue, 1, 65_536)?;
+        c.range(
+            "pipeline.frame_timeout_ms",
+            self.frame_timeout_ms,
+            20,
+            60_000,
+        )
+    }
+}
+
+impl CameraConfig {
+    /// Ranges of `[camera]`.
+    pub fn validate(&self, c: &mut Check<'_>) -> Result<(), ConfigError> {
+        c.range("camera.address", self.address, 0, 0x7F)
     }
 }
 
@@ -474,6 +591,85 @@ mod tests {
         assert!(e.to_string().contains("tracker.pitch_steps"), "{e}");
         let e = parse("[pipeline]\nring_slots = 1\n").unwrap_err();
         assert!(e.to_string().contains("pipeline.ring_slots"), "{e}");
+    }
+
+    /// Every numeric key with its documented range: the bounds pass, one beyond fails naming
+    /// the key.
+    const RANGES: &[(&str, &str, u64, u64)] = &[
+        ("detection", "concentration_distance", 0, 752),
+        ("detection", "sun_distance", 0, 752),
+        ("detection", "max_markers", 1, 4096),
+        ("detection", "max_sun_points", 0, 65_536),
+        ("tracker", "accumulator_length", 2, 64),
+        ("tracker", "max_pixel_shift", 1, 24),
+        ("tracker", "nullify_radius", 0, 64),
+        ("tracker", "reasonable_radius", 0, 64),
+        ("tracker", "allowed_ber_per_seq", 0, 64),
+        ("tracker", "results_every", 1, 600),
+        ("recording", "image_every", 1, 3600),
+        ("recording", "rotate_mib", 0, 1 << 20),
+        ("recording", "rotate_seconds", 0, 604_800),
+        ("recording", "min_free_mib", 0, 1 << 20),
+        ("control", "max_request_bytes", 256, 16 << 20),
+        ("control", "client_timeout_ms", 100, 3_600_000),
+        ("control", "max_clients", 1, 1024),
+        ("pipeline", "ring_slots", 2, 64),
+        ("pipeline", "tracker_queue", 1, 1024),
+        ("pipeline", "recorder_queue", 1, 65_536),
+        ("pipeline", "frame_timeout_ms", 20, 60_000),
+        ("camera", "address", 0, 0x7f),
+    ];
+
+    #[test]
+    fn every_numeric_key_is_range_checked() {
+        for &(section, key, lo, hi) in RANGES {
+            for ok in [lo, hi] {
+                let text = format!("[{section}]\n{key} = {ok}\n");
+                parse(&text).unwrap_or_else(|e| panic!("{text}: {e}"));
+            }
+            let mut bad = vec![hi + 1, 1_000_000_000_000];
+            if lo > 0 {
+                bad.push(lo - 1);
+            }
+            for v in bad {
+                let text = format!("[{section}]\n{key} = {v}\n");
+                let e = parse(&text).expect_err(&text).to_string();
+                // Out of range names the key; beyond the type, the parser points at its line.
+                let named =
+                    e.contains(&format!("{section}.{key}")) || e.starts_with("test.toml:2:");
+                assert!(named, "{text}: {e}");
+            }
+        }
+        for (pitch, yaw) in [(0u64, 16u64), (16, 0), (1u64 << 33, 1u64 << 33), (32, 16)] {
+            let text = format!("[tracker]\npitch_steps = {pitch}\nyaw_steps = {yaw}\n");
+            let e = parse(&text).expect_err(&text).to_string();
+            assert!(e.contains("tracker."), "{text}: {e}");
+        }
+    }
+
+    #[test]
+    fn partial_thresholds_take_the_other_defaults() {
+        let c = parse("[thresholds]\nmarker = 100\n").unwrap();
+        assert_eq!((c.thresholds.marker(), c.thresholds.diff()), (100, 60));
+        assert_eq!(c.thresholds.sun(), 240);
+        let e = parse("[thresholds]\nmarker = 50\n").unwrap_err();
+        assert!(e.to_string().contains("diff threshold 60"), "{e}");
+    }
+
+    #[test]
+    fn a_non_utf8_file_is_a_parse_error_with_its_position() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("bad.toml");
+        std::fs::write(&p, b"[tracker]\nsequence_file = \"\xff\"\n").unwrap();
+        match Config::load(&p).unwrap_err() {
+            ConfigError::Parse {
+                line,
+                column,
+                message,
+                ..
+            } => assert_eq!((line, column, message.as_str()), (2, 18, "not valid UTF-8")),
+            other => panic!("unexpected {other}"),
+        }
     }
 
     #[test]

@@ -47,9 +47,10 @@ pub struct Thresholds {
     sun: u8,
 }
 
-/// Unvalidated form used for (de)serialisation.
+/// Unvalidated form used for (de)serialisation; a missing key takes its default (so a
+/// `[thresholds]` table may give only some of them).
 #[derive(Debug, Clone, Copy, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 struct RawThresholds {
     marker: i64,
     diff: i64,
@@ -129,6 +130,12 @@ impl Thresholds {
     pub fn from_packed(value: u32) -> Result<Self, ThresholdError> {
         let byte = |shift: u32| ((value >> shift) & 0xff) as u8;
         Self::new(byte(0), byte(8), byte(16))
+    }
+}
+
+impl Default for RawThresholds {
+    fn default() -> Self {
+        Thresholds::default().into()
     }
 }
 

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! The production [`Engine`]: `ht4d::Tracker` fed through blink_processor's gap logic.
 
-use ht4d::{Engine as _, Params, Point, TimingFeeder, Track, Tracker};
+use ht4d::{Engine as _, Point, TimingFeeder, Track, Tracker};
 
 use super::tracker::{Engine, EngineError};
 use crate::config::TrackerConfig;
@@ -33,19 +33,7 @@ impl Ht4dEngine {
 
     /// Build the tracker from parsed sequences.
     pub fn with_sequences(cfg: &TrackerConfig, sequences: Vec<Vec<bool>>) -> Result<Self, String> {
-        let narrow = |name: &str, v: usize| {
-            u32::try_from(v).map_err(|_| format!("tracker.{name} = {v} is too large"))
-        };
-        let params = Params {
-            accumulator_length: cfg.accumulator_length,
-            pitch_steps: cfg.pitch_steps,
-            yaw_steps: cfg.yaw_steps,
-            max_pixel_shift: narrow("max_pixel_shift", cfg.max_pixel_shift)?,
-            nullify_radius: narrow("nullify_radius", cfg.nullify_radius)?,
-            reasonable_radius: narrow("reasonable_radius", cfg.reasonable_radius)?,
-            allowed_ber_per_seq: narrow("allowed_ber_per_seq", cfg.allowed_ber_per_seq)?,
-            ..Params::default()
-        };
+        let params = cfg.ht4d_params()?;
         let config = ht4d::Config::new(params, sequences).map_err(|e| format!("tracker: {e}"))?;
         Ok(Self {
             tracker: Tracker::new(config),
