@@ -16,6 +16,7 @@ pub mod daemon;
 pub mod demo_score;
 pub mod error;
 pub mod hw;
+pub mod input;
 pub mod logging;
 pub mod runner;
 pub mod sequences;

@@ -305,4 +305,90 @@ mod tests {
         let d = Daemon::start(dir.path(), "");
         assert!(d.status().is_some());
     }
+
+    /// One request on a fresh connection, with a deadline; the reply line.
+    fn request(socket: &Path, req: &Value, timeout: Duration) -> Value {
+        let s = UnixStream::connect(socket).unwrap();
+        s.set_read_timeout(Some(timeout)).unwrap();
+        (&s).write_all(format!("{req}\n").as_bytes()).unwrap();
+        let mut line = String::new();
+        BufReader::new(&s).read_line(&mut line).unwrap();
+        serde_json::from_str(&line).unwrap()
+    }
+
+    #[test]
+    fn play_refuses_fifos_devices_and_huge_pngs_without_blocking_the_loop() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = Daemon::start(dir.path(), "");
+        let rec = dir.path().join("rec");
+        std::fs::create_dir_all(&rec).unwrap();
+        let fifo = rec.join("f.mcap");
+        nix::unistd::mkfifo(&fifo, nix::sys::stat::Mode::S_IRWXU).unwrap();
+        std::os::unix::fs::symlink("/dev/zero", rec.join("zero.mcap")).unwrap();
+        let t = Instant::now();
+        let r = request(
+            &d.socket,
+            &serde_json::json!({"v":1,"cmd":"play","args":{"path": fifo}}),
+            Duration::from_secs(5),
+        );
+        assert_eq!(r["error"]["code"], "invalid_argument", "{r}");
+        assert!(
+            r["error"]["message"].as_str().unwrap().contains("fifo"),
+            "{r}"
+        );
+        assert!(
+            t.elapsed() < Duration::from_secs(2),
+            "took {:?}",
+            t.elapsed()
+        );
+        let r = request(
+            &d.socket,
+            &serde_json::json!({"v":1,"cmd":"play","args":{"path": rec.join("zero.mcap")}}),
+            Duration::from_secs(5),
+        );
+        assert_eq!(r["error"]["code"], "permission_denied", "{r}");
+        // A PNG folder whose frame claims 20000x20000 in its header.
+        let png = rec.join("png");
+        std::fs::create_dir(&png).unwrap();
+        let mut bytes = Vec::new();
+        image::GrayImage::new(752, 480)
+            .write_to(
+                &mut std::io::Cursor::new(&mut bytes),
+                image::ImageFormat::Png,
+            )
+            .unwrap();
+        bytes[16..20].copy_from_slice(&20_000u32.to_be_bytes());
+        bytes[20..24].copy_from_slice(&20_000u32.to_be_bytes());
+        let crc = crc32(&bytes[12..29]);
+        bytes[29..33].copy_from_slice(&crc.to_be_bytes());
+        std::fs::write(png.join("a.png"), &bytes).unwrap();
+        let before = d.rss_mib();
+        let r = request(
+            &d.socket,
+            &serde_json::json!({"v":1,"cmd":"play","args":{"path": png}}),
+            Duration::from_secs(5),
+        );
+        assert_eq!(r["ok"], false, "{r}");
+        assert!(
+            r["error"]["message"].as_str().unwrap().contains("header"),
+            "{r}"
+        );
+        assert!(d.rss_mib() < before + 32, "the daemon decoded the huge PNG");
+        assert!(d.status().is_some());
+    }
+
+    fn crc32(bytes: &[u8]) -> u32 {
+        let mut c = !0u32;
+        for &b in bytes {
+            c ^= u32::from(b);
+            for _ in 0..8 {
+                c = if c & 1 == 1 {
+                    0xEDB8_8320 ^ (c >> 1)
+                } else {
+                    c >> 1
+                };
+            }
+        }
+        !c
+    }
 }

@@ -134,36 +134,33 @@ fn load_config(path: &Path) -> Result<(DetectorConfig, Option<PathBuf>), DetectC
     Ok((cfg, raw.mask.map(|m| base.join(m))))
 }
 
-/// Read a 752×480 8-bit grey PNG.
+/// Read a 752×480 8-bit grey PNG (a regular file; the size is checked from the header before
+/// decoding, see [`crate::input::load_frame_png`]).
 pub fn load_frame(path: &Path) -> Result<Vec<u8>, DetectCmdError> {
-    let bytes = std::fs::read(path).map_err(|error| DetectCmdError::Read {
-        path: path.into(),
-        error,
-    })?;
-    let decode = |reason: String| DetectCmdError::Decode {
-        path: path.into(),
-        reason,
-    };
-    let img = image::ImageReader::new(io::Cursor::new(bytes))
-        .with_guessed_format()
-        .map_err(|e| decode(e.to_string()))?
-        .decode()
-        .map_err(|e| decode(e.to_string()))?;
-    let image::DynamicImage::ImageLuma8(grey) = img else {
-        return Err(DetectCmdError::NotGrey {
-            path: path.into(),
-            color: format!("{:?}", img.color()),
-        });
-    };
-    let (width, height) = grey.dimensions();
-    if (width as usize, height as usize) != (FRAME_WIDTH, FRAME_HEIGHT) {
-        return Err(DetectCmdError::WrongSize {
-            path: path.into(),
+    use crate::input::InputError;
+    crate::input::load_frame_png(path).map_err(|e| match e {
+        InputError::Io { path, source } => DetectCmdError::Read {
+            path,
+            error: source,
+        },
+        e @ (InputError::NotRegular { .. } | InputError::TooLarge { .. }) => {
+            DetectCmdError::Decode {
+                path: path.into(),
+                reason: e.to_string(),
+            }
+        }
+        InputError::Decode { path, reason } => DetectCmdError::Decode { path, reason },
+        InputError::NotGrey { path, color } => DetectCmdError::NotGrey { path, color },
+        InputError::WrongSize {
+            path,
             width,
             height,
-        });
-    }
-    Ok(grey.into_raw())
+        } => DetectCmdError::WrongSize {
+            path,
+            width,
+            height,
+        },
+    })
 }
 
 /// Detect on the frame at `image` with an optional configuration file.

@@ -14,6 +14,8 @@ use super::backend::Backend;
 
 /// Images kept from an MCAP file (about 43 MB).
 pub const MCAP_MAX_FRAMES: usize = 120;
+/// Largest MCAP file `play` reads (it is read whole, on the event loop).
+pub const MCAP_MAX_BYTES: u64 = 256 << 20;
 const FRAME_BYTES: usize = 752 * 480;
 
 #[derive(Debug)]
@@ -43,6 +45,8 @@ impl Player {
             let mut files: Vec<PathBuf> = std::fs::read_dir(path)
                 .map_err(|e| format!("cannot read {}: {e}", path.display()))?
                 .filter_map(Result::ok)
+                // Regular files only (the entry's own type: a link is not followed out).
+                .filter(|e| e.file_type().is_ok_and(|t| t.is_file()))
                 .map(|e| e.path())
                 .filter(|p| p.extension().is_some_and(|x| x.eq_ignore_ascii_case("png")))
                 .collect();
@@ -123,19 +127,25 @@ impl Player {
 }
 
 fn load_png(path: &Path) -> Result<Vec<u8>, String> {
-    let img = image::open(path).map_err(|e| format!("cannot decode {}: {e}", path.display()))?;
-    let image::DynamicImage::ImageLuma8(g) = img else {
-        return Err(format!("{} is not 8-bit grey", path.display()));
-    };
-    if g.dimensions() != (752, 480) {
-        let (w, h) = g.dimensions();
-        return Err(format!("{} is {w}x{h}, expected 752x480", path.display()));
+    crate::input::load_frame_png(path).map_err(|e| error_chain(&e))
+}
+
+/// An error and its sources on one line.
+fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut s = e.to_string();
+    let mut cur = e.source();
+    while let Some(c) = cur {
+        s.push_str(": ");
+        s.push_str(&c.to_string());
+        cur = c.source();
     }
-    Ok(g.into_raw())
+    s
 }
 
 fn mcap_images(path: &Path) -> Result<Vec<Vec<u8>>, String> {
-    let rec = uvdar_record::read::Recording::open(path).map_err(|e| e.to_string())?;
+    // A regular file of bounded size, opened without blocking (not a FIFO, not /dev/zero).
+    let bytes = crate::input::read_regular(path, MCAP_MAX_BYTES).map_err(|e| error_chain(&e))?;
+    let rec = uvdar_record::read::Recording::from_bytes(path, bytes).map_err(|e| e.to_string())?;
     let mut out = Vec::new();
     rec.frames(|f| {
         if let Some(img) = f.image {
