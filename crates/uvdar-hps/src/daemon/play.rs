@@ -16,7 +16,7 @@ use super::backend::Backend;
 pub const MCAP_MAX_FRAMES: usize = 120;
 /// Largest MCAP file `play` reads (it is read whole, on the event loop).
 pub const MCAP_MAX_BYTES: u64 = 256 << 20;
-const FRAME_BYTES: usize = 752 * 480;
+const FRAME_BYTES: usize = fpga_regs::map::FRAME_BYTES;
 
 #[derive(Debug)]
 enum Frames {
