@@ -126,6 +126,12 @@ pub fn read_regular(path: &Path, max: u64) -> Result<Vec<u8>, InputError> {
 /// header, before any pixel is decoded or allocated.
 pub fn load_frame_png(path: &Path) -> Result<Vec<u8>, InputError> {
     let bytes = read_regular(path, PNG_MAX_BYTES)?;
+    decode_frame_png(path, bytes)
+}
+
+/// Decode PNG `bytes` as one 752×480 grey frame (header checked first); `path` is for
+/// messages.
+pub fn decode_frame_png(path: &Path, bytes: Vec<u8>) -> Result<Vec<u8>, InputError> {
     let decode = |reason: String| InputError::Decode {
         path: path.into(),
         reason,

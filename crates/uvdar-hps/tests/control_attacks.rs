@@ -375,6 +375,23 @@ mod tests {
         );
         assert!(d.rss_mib() < before + 32, "the daemon decoded the huge PNG");
         assert!(d.status().is_some());
+        // A damaged recording is bad data: exit 3, not a usage error.
+        let damaged = rec.join("damaged.mcap");
+        let mut bytes = b"\x89MCAP0\r\n".to_vec();
+        bytes.extend_from_slice(&[0xff; 64]);
+        std::fs::write(&damaged, bytes).unwrap();
+        let o = cli(&[
+            "play",
+            damaged.to_str().unwrap(),
+            "--control-socket",
+            d.sock(),
+        ]);
+        assert_eq!(
+            o.status.code(),
+            Some(3),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
     }
 
     fn crc32(bytes: &[u8]) -> u32 {

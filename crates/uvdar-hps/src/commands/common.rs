@@ -48,6 +48,7 @@ pub fn map_error(e: ClientError) -> CliError {
             ErrorCode::Unavailable | ErrorCode::Failed | ErrorCode::PermissionDenied => {
                 CliError::failure(e.to_string())
             }
+            ErrorCode::BadData => CliError::bad_data(e.to_string()),
         },
     }
 }

@@ -34,6 +34,8 @@ pub enum ErrorCode {
     Failed,
     /// The peer's credentials do not allow this command (see `docs/control-protocol.md`).
     PermissionDenied,
+    /// An input file named in the request is damaged or holds no usable data.
+    BadData,
 }
 
 /// A failed request: code and a one-line message.

@@ -198,7 +198,7 @@ impl<B: Backend> Daemon<B> {
                 "already playing; play.stop first",
             ));
         }
-        let mut player = Player::open(&path, a.looped, a.fps).map_err(ControlError::invalid)?;
+        let mut player = Player::open(&path, a.looped, a.fps)?;
         let frames = player.len();
         self.backend
             .set_replay(true)

@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use super::backend::Backend;
+use crate::control::protocol::{ControlError, ErrorCode};
 
 /// Images kept from an MCAP file (about 43 MB).
 pub const MCAP_MAX_FRAMES: usize = 120;
@@ -39,11 +40,13 @@ pub struct Player {
 }
 
 impl Player {
-    /// Open a PNG folder or an MCAP file; `fps` limits the submission rate.
-    pub fn open(path: &Path, looped: bool, fps: Option<f64>) -> Result<Self, String> {
+    /// Open a PNG folder or an MCAP file; `fps` limits the submission rate. A path that cannot
+    /// be opened is `invalid_argument`; a file that is not a readable recording, or input
+    /// without a frame, is `bad_data`.
+    pub fn open(path: &Path, looped: bool, fps: Option<f64>) -> Result<Self, ControlError> {
         let frames = if path.is_dir() {
             let mut files: Vec<PathBuf> = std::fs::read_dir(path)
-                .map_err(|e| format!("cannot read {}: {e}", path.display()))?
+                .map_err(|e| ControlError::invalid(format!("cannot read {}: {e}", path.display())))?
                 .filter_map(Result::ok)
                 // Regular files only (the entry's own type: a link is not followed out).
                 .filter(|e| e.file_type().is_ok_and(|t| t.is_file()))
@@ -60,7 +63,10 @@ impl Player {
             Frames::Memory(f) => f.len(),
         };
         if len == 0 {
-            return Err(format!("{} holds no 752x480 mono8 frames", path.display()));
+            return Err(ControlError::new(
+                ErrorCode::BadData,
+                format!("{} holds no 752x480 mono8 frames", path.display()),
+            ));
         }
         let interval = fps
             .filter(|f| *f > 0.0)
@@ -142,10 +148,13 @@ fn error_chain(e: &dyn std::error::Error) -> String {
     s
 }
 
-fn mcap_images(path: &Path) -> Result<Vec<Vec<u8>>, String> {
+fn mcap_images(path: &Path) -> Result<Vec<Vec<u8>>, ControlError> {
     // A regular file of bounded size, opened without blocking (not a FIFO, not /dev/zero).
-    let bytes = crate::input::read_regular(path, MCAP_MAX_BYTES).map_err(|e| error_chain(&e))?;
-    let rec = uvdar_record::read::Recording::from_bytes(path, bytes).map_err(|e| e.to_string())?;
+    let bytes = crate::input::read_regular(path, MCAP_MAX_BYTES)
+        .map_err(|e| ControlError::invalid(error_chain(&e)))?;
+    let bad =
+        |e: uvdar_record::read::ReadError| ControlError::new(ErrorCode::BadData, e.to_string());
+    let rec = uvdar_record::read::Recording::from_bytes(path, bytes).map_err(bad)?;
     let mut out = Vec::new();
     rec.frames(|f| {
         if let Some(img) = f.image {
@@ -155,6 +164,6 @@ fn mcap_images(path: &Path) -> Result<Vec<Vec<u8>>, String> {
         }
         Ok(())
     })
-    .map_err(|e| e.to_string())?;
+    .map_err(bad)?;
     Ok(out)
 }
