@@ -52,6 +52,12 @@ pub struct InputArgs {
     /// Only use the first N lines of the stream.
     #[arg(long, value_name = "N")]
     pub frames: Option<usize>,
+    /// Most points one line may hold (1–4096); a line with more is refused as bad data. The
+    /// default is the daemon's `detection.max_markers` default, which bounds its work per frame
+    /// the same way.
+    #[arg(long, value_name = "N", default_value_t = 30,
+          value_parser = clap::value_parser!(u16).range(1..=4096))]
+    pub max_points: u16,
 }
 
 /// Which engine to run.
@@ -189,12 +195,14 @@ fn load(a: &InputArgs) -> Result<Inputs, CliError> {
         .map_err(|e| CliError::bad_data(format!("{cfg_name}: {e}")))?;
     let text = read(&a.stream)?;
     let limit = a.frames.unwrap_or(usize::MAX);
-    let frames = text
+    let frames: Vec<Frame> = text
         .lines()
         .take(limit)
         .enumerate()
         .map(|(i, l)| parse_frame(l).map_err(|m| bad_line(&a.stream, i + 1, &m)))
         .collect::<Result<_, _>>()?;
+    check_frames(&frames, usize::from(a.max_points))
+        .map_err(|(i, m)| bad_line(&a.stream, i + 1, &m))?;
     Ok(Inputs {
         config,
         emulate_timing: raw.emulate_timing,
@@ -229,6 +237,36 @@ fn parse_frame(line: &str) -> Result<Frame, String> {
         ns,
         points,
     })
+}
+
+/// Times must increase strictly from line to line (the tracker's timing logic assumes it), and
+/// no line may hold more than `max_points` points. On error: the 0-based line index and why.
+fn check_frames(frames: &[Frame], max_points: usize) -> Result<(), (usize, String)> {
+    for (i, f) in frames.iter().enumerate() {
+        if f.points.len() > max_points {
+            return Err((
+                i,
+                format!(
+                    "{} points, more than --max-points {max_points}",
+                    f.points.len()
+                ),
+            ));
+        }
+        if let Some(prev) = i.checked_sub(1).and_then(|p| frames.get(p)) {
+            if f.ns <= prev.ns {
+                let what = if f.ns == prev.ns {
+                    "repeats"
+                } else {
+                    "goes back from"
+                };
+                return Err((
+                    i,
+                    format!("time {} {what} the previous line's {}", f.t, prev.t),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Feed one frame (gap logic first) and return the number of empty frames inserted.
@@ -396,5 +434,29 @@ mod tests {
         assert!(parse_frame(r#"{"t": 1.0, "points": [[1]]}"#).is_err());
         assert!(parse_frame(r#"{"t": 1e300, "points": []}"#).is_err());
         assert!(parse_frame(r#"{"t": 1.0, "points": [[1e12, 0]]}"#).is_err());
+    }
+
+    #[test]
+    fn times_must_increase_and_points_are_bounded() {
+        let f = |l: &str| parse_frame(l).unwrap();
+        let ok = [
+            f(r#"{"t": 1.0, "points": [[1, 2]]}"#),
+            f(r#"{"t": 1.1, "points": []}"#),
+        ];
+        assert!(check_frames(&ok, 30).is_ok());
+        let rep = [
+            f(r#"{"t": 1.0, "points": []}"#),
+            f(r#"{"t": 1.0, "points": []}"#),
+        ];
+        let (i, m) = check_frames(&rep, 30).unwrap_err();
+        assert!(i == 1 && m.contains("repeats"), "{m}");
+        let back = [
+            f(r#"{"t": 2.0, "points": []}"#),
+            f(r#"{"t": 1.0, "points": []}"#),
+        ];
+        assert!(check_frames(&back, 30).unwrap_err().1.contains("goes back"));
+        let many = [f(r#"{"t": 1.0, "points": [[1, 2], [3, 4]]}"#)];
+        let (i, m) = check_frames(&many, 1).unwrap_err();
+        assert!(i == 0 && m.contains("--max-points 1"), "{m}");
     }
 }
