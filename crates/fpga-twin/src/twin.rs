@@ -114,6 +114,8 @@ pub struct TwinStats {
     pub truncated: u64,
     /// DMA-330 channel instructions executed.
     pub dma_steps: u64,
+    /// DMA-330 completions withheld by fault injection.
+    pub dma_withheld: u64,
     /// Interrupt endpoint counters.
     pub irq: IrqStats,
 }
@@ -172,6 +174,7 @@ impl Twin {
             stop: stop.clone(),
             delayed: VecDeque::new(),
             source_index: 0,
+            lose_next: Default::default(),
         };
         let thread = std::thread::Builder::new()
             .name("fpga-twin".into())

@@ -97,7 +97,11 @@ impl Default for CameraConfig {
 pub struct DeviceConfig {
     /// The uvdar_irq kernel module's character device.
     pub irq: PathBuf,
-    /// Physical memory, for the register windows (needs CAP_SYS_RAWIO).
+    /// How the register windows, the frame BRAM and the DMA-330 are mapped: through the
+    /// kernel module's windows (`kmod`, the default) or `/dev/mem` (`devmem`, bring-up only).
+    pub access: MemAccess,
+    /// Physical memory, used only with `access = "devmem"` or `udmabuf_access = "mem"`
+    /// (needs CAP_SYS_RAWIO).
     pub mem: PathBuf,
     /// The u-dma-buf device name (`/dev/<name>`, `/sys/class/u-dma-buf/<name>`).
     pub udmabuf: String,
@@ -106,6 +110,22 @@ pub struct DeviceConfig {
     pub udmabuf_access: UdmabufAccess,
     /// The I²C bus of the MT9V034 camera.
     pub i2c: PathBuf,
+    /// A frame copy not complete after this many milliseconds is a DMA fault (the channel is
+    /// killed and the next frame starts afresh); 34 to 2000 (2 to 120 frame periods).
+    pub dma_timeout_ms: u64,
+}
+
+/// Allowed `device.dma_timeout_ms`.
+pub const DMA_TIMEOUT_MS: std::ops::RangeInclusive<u64> = 34..=2000;
+
+/// How the daemon maps physical windows (docs/daemon.md, "Device access").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MemAccess {
+    /// mmap() of `device.irq` at the offsets of the windows the module declares.
+    Kmod,
+    /// `device.mem` (`/dev/mem`) at physical addresses: bring-up fallback, logged and reported.
+    Devmem,
 }
 
 impl Default for DeviceConfig {
@@ -116,6 +136,8 @@ impl Default for DeviceConfig {
             udmabuf: "udmabuf0".into(),
             udmabuf_access: UdmabufAccess::Device,
             i2c: "/dev/i2c-1".into(),
+            access: MemAccess::Kmod,
+            dma_timeout_ms: 100,
         }
     }
 }
@@ -332,6 +354,7 @@ impl Config {
     /// a new section adds its own `validate` and one line here.
     pub fn validate(&self, path: &Path) -> Result<(), ConfigError> {
         let mut c = Check { path };
+        self.device.validate(&mut c)?;
         self.detection.validate(&mut c)?;
         self.tracker.validate(&mut c)?;
         self.recording.validate(&mut c)?;
@@ -373,6 +396,18 @@ impl Check<'_> {
             return Err(self.invalid(key, &value, format!("must be in {lo}..={hi}")));
         }
         Ok(())
+    }
+}
+
+impl DeviceConfig {
+    /// Ranges of `[device]`.
+    pub fn validate(&self, c: &mut Check<'_>) -> Result<(), ConfigError> {
+        c.range(
+            "device.dma_timeout_ms",
+            self.dma_timeout_ms,
+            *DMA_TIMEOUT_MS.start(),
+            *DMA_TIMEOUT_MS.end(),
+        )
     }
 }
 
@@ -591,6 +626,16 @@ mod tests {
         assert!(e.to_string().contains("tracker.pitch_steps"), "{e}");
         let e = parse("[pipeline]\nring_slots = 1\n").unwrap_err();
         assert!(e.to_string().contains("pipeline.ring_slots"), "{e}");
+        for bad in [0, 33, 2001, i64::MAX.unsigned_abs()] {
+            let e = parse(&format!("[device]\ndma_timeout_ms = {bad}\n")).unwrap_err();
+            assert!(e.to_string().contains("device.dma_timeout_ms"), "{e}");
+        }
+        let c = parse("[device]\ndma_timeout_ms = 34\naccess = \"devmem\"\n").unwrap();
+        assert_eq!(
+            (c.device.dma_timeout_ms, c.device.access),
+            (34, MemAccess::Devmem)
+        );
+        assert!(parse("[device]\naccess = \"mem\"\n").is_err());
     }
 
     /// Every numeric key with its documented range: the bounds pass, one beyond fails naming
@@ -618,6 +663,7 @@ mod tests {
         ("pipeline", "recorder_queue", 1, 65_536),
         ("pipeline", "frame_timeout_ms", 20, 60_000),
         ("camera", "address", 0, 0x7f),
+        ("device", "dma_timeout_ms", 34, 2000),
     ];
 
     #[test]
