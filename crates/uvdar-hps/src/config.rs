@@ -557,7 +557,14 @@ impl PipelineConfig {
 impl CameraConfig {
     /// Ranges of `[camera]`.
     pub fn validate(&self, c: &mut Check<'_>) -> Result<(), ConfigError> {
-        c.range("camera.address", self.address, 0, 0x7F)
+        if self.address > 0x7F {
+            return Err(c.invalid(
+                "camera.address",
+                &self.address,
+                "must be a 7-bit i2c address (0x00-0x7f)",
+            ));
+        }
+        Ok(())
     }
 }
 
