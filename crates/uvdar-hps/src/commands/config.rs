@@ -35,7 +35,7 @@ pub fn run(args: ConfigArgs) -> CliResult {
             Err(e @ crate::config::ConfigError::Read { .. }) => {
                 Err(CliError::failure(e.to_string()))
             }
-            Err(e) => Err(CliError::bad_data(e.to_string())),
+            Err(e) => Err(CliError::bad_data(crate::error::chain(&e))),
         },
     }
 }

@@ -11,6 +11,7 @@ pub struct Ht4dEngine {
     tracker: Tracker,
     feeder: TimingFeeder,
     points: Vec<Point>,
+    sequences: usize,
 }
 
 impl std::fmt::Debug for Ht4dEngine {
@@ -34,12 +35,19 @@ impl Ht4dEngine {
     /// Build the tracker from parsed sequences.
     pub fn with_sequences(cfg: &TrackerConfig, sequences: Vec<Vec<bool>>) -> Result<Self, String> {
         let params = cfg.ht4d_params()?;
+        let count = sequences.len();
         let config = ht4d::Config::new(params, sequences).map_err(|e| format!("tracker: {e}"))?;
         Ok(Self {
             tracker: Tracker::new(config),
             feeder: TimingFeeder::new(),
             points: Vec::new(),
+            sequences: count,
         })
+    }
+
+    /// Number of blink sequences it matches (ids are `0..sequences`).
+    pub fn sequences(&self) -> usize {
+        self.sequences
     }
 
     /// Bytes of tracker state.
