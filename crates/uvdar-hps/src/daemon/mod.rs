@@ -106,6 +106,12 @@ impl<B: Backend> Daemon<B> {
             max_request_bytes: c.max_request_bytes,
             client_timeout: Duration::from_millis(c.client_timeout_ms),
             max_clients: c.max_clients,
+            admin_gid: crate::control::auth::resolve_group(&c.admin_group).map_err(|e| {
+                DaemonError::Control {
+                    path: opts.control_socket.clone(),
+                    source: io::Error::new(io::ErrorKind::InvalidInput, e),
+                }
+            })?,
         };
         let server = ControlServer::bind(&opts.control_socket, limits, poll.registry(), CONTROL)
             .map_err(|source| DaemonError::Control {
@@ -222,7 +228,8 @@ impl<B: Backend> Daemon<B> {
                 }
             }
             let now = Instant::now();
-            let mut requests = Vec::new();
+            // Clients cut at their per-turn budget or rate go on (`next_deadline` woke us).
+            let mut requests = self.server.resume(self.poll.registry(), now);
             let mut fatal = None;
             let mut irq_ready = std::mem::take(&mut irq_pending);
             for ev in events.iter() {

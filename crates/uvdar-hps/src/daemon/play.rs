@@ -11,9 +11,12 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use super::backend::Backend;
+use crate::control::protocol::{ControlError, ErrorCode};
 
 /// Images kept from an MCAP file (about 43 MB).
 pub const MCAP_MAX_FRAMES: usize = 120;
+/// Largest MCAP file `play` reads (it is read whole, on the event loop).
+pub const MCAP_MAX_BYTES: u64 = 256 << 20;
 const FRAME_BYTES: usize = fpga_regs::map::FRAME_BYTES;
 
 #[derive(Debug)]
@@ -37,12 +40,16 @@ pub struct Player {
 }
 
 impl Player {
-    /// Open a PNG folder or an MCAP file; `fps` limits the submission rate.
-    pub fn open(path: &Path, looped: bool, fps: Option<f64>) -> Result<Self, String> {
+    /// Open a PNG folder or an MCAP file; `fps` limits the submission rate. A path that cannot
+    /// be opened is `invalid_argument`; a file that is not a readable recording, or input
+    /// without a frame, is `bad_data`.
+    pub fn open(path: &Path, looped: bool, fps: Option<f64>) -> Result<Self, ControlError> {
         let frames = if path.is_dir() {
             let mut files: Vec<PathBuf> = std::fs::read_dir(path)
-                .map_err(|e| format!("cannot read {}: {e}", path.display()))?
+                .map_err(|e| ControlError::invalid(format!("cannot read {}: {e}", path.display())))?
                 .filter_map(Result::ok)
+                // Regular files only (the entry's own type: a link is not followed out).
+                .filter(|e| e.file_type().is_ok_and(|t| t.is_file()))
                 .map(|e| e.path())
                 .filter(|p| p.extension().is_some_and(|x| x.eq_ignore_ascii_case("png")))
                 .collect();
@@ -56,7 +63,10 @@ impl Player {
             Frames::Memory(f) => f.len(),
         };
         if len == 0 {
-            return Err(format!("{} holds no 752x480 mono8 frames", path.display()));
+            return Err(ControlError::new(
+                ErrorCode::BadData,
+                format!("{} holds no 752x480 mono8 frames", path.display()),
+            ));
         }
         let interval = fps
             .filter(|f| *f > 0.0)
@@ -123,19 +133,28 @@ impl Player {
 }
 
 fn load_png(path: &Path) -> Result<Vec<u8>, String> {
-    let img = image::open(path).map_err(|e| format!("cannot decode {}: {e}", path.display()))?;
-    let image::DynamicImage::ImageLuma8(g) = img else {
-        return Err(format!("{} is not 8-bit grey", path.display()));
-    };
-    if g.dimensions() != (752, 480) {
-        let (w, h) = g.dimensions();
-        return Err(format!("{} is {w}x{h}, expected 752x480", path.display()));
-    }
-    Ok(g.into_raw())
+    crate::input::load_frame_png(path).map_err(|e| error_chain(&e))
 }
 
-fn mcap_images(path: &Path) -> Result<Vec<Vec<u8>>, String> {
-    let rec = uvdar_record::read::Recording::open(path).map_err(|e| e.to_string())?;
+/// An error and its sources on one line.
+fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut s = e.to_string();
+    let mut cur = e.source();
+    while let Some(c) = cur {
+        s.push_str(": ");
+        s.push_str(&c.to_string());
+        cur = c.source();
+    }
+    s
+}
+
+fn mcap_images(path: &Path) -> Result<Vec<Vec<u8>>, ControlError> {
+    // A regular file of bounded size, opened without blocking (not a FIFO, not /dev/zero).
+    let bytes = crate::input::read_regular(path, MCAP_MAX_BYTES)
+        .map_err(|e| ControlError::invalid(error_chain(&e)))?;
+    let bad =
+        |e: uvdar_record::read::ReadError| ControlError::new(ErrorCode::BadData, e.to_string());
+    let rec = uvdar_record::read::Recording::from_bytes(path, bytes).map_err(bad)?;
     let mut out = Vec::new();
     rec.frames(|f| {
         if let Some(img) = f.image {
@@ -145,6 +164,6 @@ fn mcap_images(path: &Path) -> Result<Vec<Vec<u8>>, String> {
         }
         Ok(())
     })
-    .map_err(|e| e.to_string())?;
+    .map_err(bad)?;
     Ok(out)
 }
