@@ -506,6 +506,9 @@ impl Config {
                 path: path.to_owned(),
                 source,
             })?;
+        self.live
+            .validate()
+            .map_err(|e| c.invalid(e.key, &e.value, e.allowed))?;
         Ok(())
     }
 }
@@ -709,12 +712,6 @@ impl CameraConfig {
                 "must be a 7-bit i2c address (0x00-0x7f)",
             ));
         }
-        self.live.validate().map_err(|e| ConfigError::Invalid {
-            path: path.to_owned(),
-            key: e.key,
-            value: e.value,
-            reason: e.allowed,
-        })?;
         Ok(())
     }
 }
