@@ -342,15 +342,20 @@ pub struct TrackerConfig {
 }
 
 impl Default for TrackerConfig {
+    /// HT4D's own defaults (`ht4d::Params::default()`, the one place they are written), plus
+    /// the daemon's settings.
     fn default() -> Self {
+        let p = ht4d::Params::default();
+        // u32 → usize cannot lose bits on the 32- and 64-bit targets we build for.
+        let wide = |v: u32| v as usize;
         Self {
-            accumulator_length: 14,
-            pitch_steps: 16,
-            yaw_steps: 16,
-            max_pixel_shift: 4,
-            nullify_radius: 5,
-            reasonable_radius: 6,
-            allowed_ber_per_seq: 0,
+            accumulator_length: p.accumulator_length,
+            pitch_steps: p.pitch_steps,
+            yaw_steps: p.yaw_steps,
+            max_pixel_shift: wide(p.max_pixel_shift),
+            nullify_radius: wide(p.nullify_radius),
+            reasonable_radius: wide(p.reasonable_radius),
+            allowed_ber_per_seq: wide(p.allowed_ber_per_seq),
             manchester_code: false,
             sequence_file: "/etc/uvdar/sequences.txt".into(),
             results_every: 1,
