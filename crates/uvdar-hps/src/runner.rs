@@ -107,7 +107,7 @@ pub fn prepare(setup: Setup, target: Target) -> Result<Prepared, CliError> {
     };
     let engine = Ht4dEngine::new(&setup.config.tracker, &sequences).map_err(CliError::bad_data)?;
     let backend = HwBackend::open(&paths, setup.config.pipeline.ring_slots)
-        .map_err(|e| CliError::failure(format!("start-up refused: {e}")))?;
+        .map_err(|e| CliError::failure(format!("start-up refused: {}", crate::error::chain(&e))))?;
     let opts = Options {
         sequences: engine.sequences(),
         config: setup.config,

@@ -74,14 +74,20 @@ pub enum BackendError {
         windows: String,
     },
     /// A register access failed.
-    #[error("register access failed: {0}")]
-    Bus(String),
+    #[error("fpga register access failed")]
+    Bus(#[source] fpga_regs::FpgaError),
+    /// A read or write of a mapped window (frame BRAM, u-dma-buf) failed.
+    #[error("memory window access failed")]
+    Window(#[source] fpga_regs::BusError),
+    /// The thresholds the FPGA holds are not a valid set.
+    #[error("the fpga holds invalid thresholds")]
+    Thresholds(#[source] crate::thresholds::ThresholdError),
     /// The interrupt device failed or closed.
-    #[error("interrupt device: {0}")]
-    Irq(String),
-    /// The DMA engine failed in a way that could not be recovered.
-    #[error("dma: {0}")]
-    Dma(String),
+    #[error("interrupt device")]
+    Irq(#[source] uvdar_irq::IrqError),
+    /// u-dma-buf cache maintenance failed.
+    #[error("u-dma-buf cache maintenance")]
+    Dma(#[source] crate::hw::SyncError),
     /// The request is not possible with this backend or in this state.
     #[error("{0}")]
     Unsupported(String),

@@ -77,7 +77,7 @@ impl<B: Backend> Daemon<B> {
             .with(a.marker, a.diff, a.sun)
             .map_err(|e| ControlError::invalid(e.to_string()))?;
         self.apply_thresholds(t)
-            .map_err(|e| ControlError::failed(e.to_string()))?;
+            .map_err(|e| ControlError::failed(crate::error::chain(&e)))?;
         Ok(thresholds_json(t))
     }
 
@@ -207,7 +207,7 @@ impl<B: Backend> Daemon<B> {
         let frames = player.len();
         self.backend
             .set_replay(true)
-            .map_err(|e| ControlError::failed(e.to_string()))?;
+            .map_err(|e| ControlError::failed(crate::error::chain(&e)))?;
         if let Err(e) = player.next(&mut self.backend, Instant::now()) {
             let _ = self.backend.set_replay(false);
             return Err(ControlError::failed(e));
@@ -219,7 +219,7 @@ impl<B: Backend> Daemon<B> {
     pub(super) fn stop_play(&mut self) {
         if self.play.take().is_some() {
             if let Err(e) = self.backend.set_replay(false) {
-                tracing::error!(error = %e, "cannot switch back to the camera");
+                tracing::error!(error = %crate::error::chain(&e), "cannot switch back to the camera");
             }
         }
     }

@@ -412,7 +412,7 @@ impl<B: Backend> Daemon<B> {
         match Config::load(&path) {
             Ok(new) => {
                 if let Err(e) = self.apply_thresholds(new.thresholds) {
-                    tracing::error!(error = %e, "reload: thresholds not applied");
+                    tracing::error!(error = %crate::error::chain(&e), "reload: thresholds not applied");
                 }
                 self.opts.config.recording = new.recording;
                 // A running session keeps its settings; the next one starts with these.

@@ -128,7 +128,7 @@ impl Player {
         self.last_submit = Some(now);
         backend
             .submit_replay(self.number, &pixels)
-            .map_err(|e| e.to_string())
+            .map_err(|e| crate::error::chain(&e))
     }
 }
 

@@ -41,7 +41,7 @@ use self::join::FrameJoin;
 pub use self::layout::Layout;
 pub use self::paths::DevicePaths;
 use self::udmabuf::Direction;
-pub use self::udmabuf::{UdmaBuf, UdmabufMap};
+pub use self::udmabuf::{SyncError, UdmaBuf, UdmabufMap};
 pub use self::windows::PhysMapper;
 use crate::config::MemAccess;
 use crate::daemon::backend::{
@@ -59,9 +59,12 @@ const DMA_LINE: &str = "dma0";
 /// Reads of the interrupt endpoint per `ready` call (each returns what is queued, up to the
 /// buffer's capacity).
 const MAX_BATCHES: usize = 4;
-/// Longest a frame's detections wait for its image copy (the copy takes about 1 ms on the
-/// board; the next frame's detections end the wait anyway, after one frame period).
-const IMAGE_WAIT: Duration = Duration::from_millis(50);
+/// Longest a frame's detections wait for its image copy. The copy takes about 1 ms on the
+/// board, and in a stream the next frame's detections end the wait after one frame period, so
+/// this only bounds the last frame before a stall (or a stepped twin). It is longer than the
+/// DMA deadline (`device.dma_timeout_ms`, at most 2 s but 100 ms by default) for the usual
+/// case, so a copy that never completes is reported as a DMA fault rather than as late.
+const IMAGE_WAIT: Duration = Duration::from_millis(250);
 
 /// The FPGA reached through mapped windows and the interrupt endpoint.
 #[derive(Debug)]
@@ -116,7 +119,7 @@ fn chain(e: &dyn std::error::Error) -> String {
 }
 
 fn bus(e: FpgaError) -> BackendError {
-    BackendError::Bus(e.to_string())
+    BackendError::Bus(e)
 }
 
 impl HwBackend {
@@ -235,10 +238,7 @@ impl HwBackend {
         };
         hw.start()?;
         // Sources are cleared and the pipeline runs: re-arm what a previous daemon left masked.
-        let rearmed = hw
-            .irq
-            .rearm_masked()
-            .map_err(|e| BackendError::Irq(e.to_string()))?;
+        let rearmed = hw.irq.rearm_masked().map_err(BackendError::Irq)?;
         if rearmed > 0 {
             tracing::info!(lines = rearmed, "re-armed masked interrupt lines");
         }
@@ -263,7 +263,7 @@ impl HwBackend {
                 Self::det_slot_bytes() * usize::from(Layout::DET_SLOTS),
                 Direction::FromDevice,
             )
-            .map_err(|e| BackendError::Dma(e.to_string()))?;
+            .map_err(BackendError::Dma)?;
         f.ack_irq(IrqSet::ALL).map_err(bus)?;
         f.set_irq_mask(IrqSet::ALL).map_err(bus)?;
         let c = Control {
@@ -332,7 +332,7 @@ impl HwBackend {
         let mut px = vec![0u8; map::FRAME_BYTES];
         self.bram
             .read_bytes(0, &mut px)
-            .map_err(|e| BackendError::Bus(e.to_string()))?;
+            .map_err(BackendError::Window)?;
         self.buf.write(self.layout.slot_offset(slot), &px)?;
         self.stored(frame, slot);
         Ok(true)
@@ -387,7 +387,7 @@ impl HwBackend {
         // Back to the FPGA for its next round over the ring.
         self.buf
             .give_to_device(off, Self::det_slot_bytes(), Direction::FromDevice)
-            .map_err(|e| BackendError::Dma(e.to_string()))?;
+            .map_err(BackendError::Dma)?;
         // Frames the FPGA dropped so far also advanced every LED's blink sequence.
         let dropped = self.fpga.dropped_frames().map_err(bus)?;
         let d = DetectionFrame {
@@ -459,7 +459,7 @@ impl Backend for HwBackend {
             let n = self
                 .irq
                 .read_events(&mut events)
-                .map_err(|e| BackendError::Irq(e.to_string()))?;
+                .map_err(BackendError::Irq)?;
             for ev in &events {
                 let name = self.line_name(ev.line).to_owned();
                 if ev.lost > 0 {
@@ -498,15 +498,11 @@ impl Backend for HwBackend {
                 // Re-arm whether or not servicing succeeded: an error must not leave the level
                 // line masked for good (a source still asserted fires again at once).
                 if ev.masked {
-                    self.irq
-                        .enable(ev.line)
-                        .map_err(|e| BackendError::Irq(e.to_string()))?;
+                    self.irq.enable(ev.line).map_err(BackendError::Irq)?;
                 }
                 if ev.overflow || ev.lost > 0 {
                     // A lost record may have been a level line's: it stays masked until re-armed.
-                    self.irq
-                        .rearm_masked()
-                        .map_err(|e| BackendError::Irq(e.to_string()))?;
+                    self.irq.rearm_masked().map_err(BackendError::Irq)?;
                 }
                 if let Err(e) = served {
                     self.events = events;
@@ -534,7 +530,7 @@ impl Backend for HwBackend {
 
     fn thresholds(&self) -> Result<Thresholds, BackendError> {
         let t = self.fpga.thresholds().map_err(bus)?;
-        Thresholds::new(t.marker, t.diff, t.sun).map_err(|e| BackendError::Bus(e.to_string()))
+        Thresholds::new(t.marker, t.diff, t.sun).map_err(BackendError::Thresholds)
     }
 
     fn fpga_dropped(&self) -> u64 {
@@ -569,7 +565,7 @@ impl Backend for HwBackend {
         }
         self.bram
             .write_bytes(0, pixels)
-            .map_err(|e| BackendError::Bus(e.to_string()))?;
+            .map_err(BackendError::Window)?;
         self.fpga.submit_replay_frame(frame).map_err(bus)
     }
 

@@ -299,14 +299,14 @@ impl UdmaBuf {
     /// After the device finished writing: sync for the CPU, then read bytes at `off`.
     pub fn read_bytes_after_device(&self, off: usize, out: &mut [u8]) -> Result<(), BackendError> {
         self.take_for_cpu(off, out.len(), Direction::FromDevice)
-            .map_err(|e| BackendError::Dma(e.to_string()))?;
+            .map_err(BackendError::Dma)?;
         self.read_bytes(off, out)
     }
 
     /// After the device finished writing: sync for the CPU, then read words at `off`.
     pub fn read_words_after_device(&self, off: usize, out: &mut [u32]) -> Result<(), BackendError> {
         self.take_for_cpu(off, out.len() * 4, Direction::FromDevice)
-            .map_err(|e| BackendError::Dma(e.to_string()))?;
+            .map_err(BackendError::Dma)?;
         self.read_words(off, out)
     }
 
@@ -327,23 +327,19 @@ impl UdmaBuf {
 
     /// Read words at byte offset `off` (no sync: the CPU owns the range).
     pub fn read_words(&self, off: usize, out: &mut [u32]) -> Result<(), BackendError> {
-        self.map
-            .read_words(off, out)
-            .map_err(|e| BackendError::Bus(e.to_string()))
+        self.map.read_words(off, out).map_err(BackendError::Window)
     }
 
     /// Read bytes at `off` (no sync: the CPU owns the range).
     pub fn read_bytes(&self, off: usize, out: &mut [u8]) -> Result<(), BackendError> {
-        self.map
-            .read_bytes(off, out)
-            .map_err(|e| BackendError::Bus(e.to_string()))
+        self.map.read_bytes(off, out).map_err(BackendError::Window)
     }
 
     /// Write bytes at `off`.
     pub fn write(&self, off: usize, bytes: &[u8]) -> Result<(), BackendError> {
         self.map
             .write_bytes(off, bytes)
-            .map_err(|e| BackendError::Bus(e.to_string()))
+            .map_err(BackendError::Window)
     }
 }
 
