@@ -11,33 +11,14 @@ mod common;
 #[cfg(test)]
 mod tests {
     use std::path::Path;
-    use std::process::{Child, Command, Stdio};
+    use std::process::{Command, Stdio};
     use std::time::{Duration, Instant};
 
     use nix::sys::signal::{kill, Signal};
     use nix::unistd::Pid;
     use uvdar_irq::IrqDevice;
 
-    use crate::common::binary;
-
-    /// Kills the child on drop so a failing assertion leaves no process behind.
-    struct Reap(Child);
-
-    impl Drop for Reap {
-        fn drop(&mut self) {
-            let _ = self.0.kill();
-            let _ = self.0.wait();
-        }
-    }
-
-    fn status(socket: &Path) -> serde_json::Value {
-        let o = Command::new(binary())
-            .args(["status", "--json", "--control-socket"])
-            .arg(socket)
-            .output()
-            .unwrap();
-        serde_json::from_slice(&o.stdout).unwrap_or_default()
-    }
+    use crate::common::{binary, status_of as status, Reap};
 
     fn wait_running(socket: &Path, within: Duration) -> serde_json::Value {
         let deadline = Instant::now() + within;

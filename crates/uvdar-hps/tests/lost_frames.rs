@@ -11,35 +11,14 @@ mod common;
 
 #[cfg(test)]
 mod tests {
-    use std::path::Path;
-    use std::process::{Child, Command, Stdio};
+    use std::process::{Command, Stdio};
     use std::time::{Duration, Instant};
 
     use nix::sys::signal::{kill, Signal};
     use nix::unistd::Pid;
     use serde_json::Value;
 
-    use crate::common::binary;
-
-    struct Reap(Child);
-
-    impl Drop for Reap {
-        fn drop(&mut self) {
-            let pid = Pid::from_raw(i32::try_from(self.0.id()).unwrap());
-            let _ = kill(pid, Signal::SIGCONT);
-            let _ = self.0.kill();
-            let _ = self.0.wait();
-        }
-    }
-
-    fn status(socket: &Path) -> Value {
-        let o = Command::new(binary())
-            .args(["status", "--json", "--control-socket"])
-            .arg(socket)
-            .output()
-            .unwrap();
-        serde_json::from_slice(&o.stdout).unwrap_or_default()
-    }
+    use crate::common::{binary, status_of as status, twin_process, Reap};
 
     fn n(v: &Value, key: &str) -> u64 {
         v[key].as_u64().unwrap_or_else(|| panic!("{key} in {v}"))
@@ -59,20 +38,7 @@ mod tests {
     fn a_stopped_daemon_counts_each_lost_frame_once() {
         let dir = tempfile::tempdir().unwrap();
         let devroot = dir.path().join("dev");
-        let _twin = Reap(
-            Command::new(binary())
-                .args(["twin", "--devroot"])
-                .arg(&devroot)
-                .stdout(Stdio::null())
-                .stderr(Stdio::null())
-                .spawn()
-                .unwrap(),
-        );
-        let deadline = Instant::now() + Duration::from_secs(20);
-        while !devroot.join("uvdar-irq.sock").exists() {
-            assert!(Instant::now() < deadline, "the twin made no devroot");
-            std::thread::sleep(Duration::from_millis(50));
-        }
+        let _twin = twin_process(&devroot);
         let socket = dir.path().join("c.sock");
         let daemon = Reap(
             Command::new(binary())

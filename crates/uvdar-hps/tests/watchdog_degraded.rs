@@ -11,25 +11,13 @@ mod common;
 mod tests {
     use std::os::unix::net::UnixDatagram;
     use std::path::Path;
-    use std::process::{Child, Command, Stdio};
+    use std::process::{Command, Stdio};
     use std::time::{Duration, Instant};
 
     use nix::sys::signal::{kill, Signal};
     use nix::unistd::Pid;
 
-    use crate::common::binary;
-
-    /// Kills the child on drop so a failing assertion leaves no process behind.
-    struct Reap(Child);
-
-    impl Drop for Reap {
-        fn drop(&mut self) {
-            let pid = Pid::from_raw(self.0.id() as i32);
-            let _ = kill(pid, Signal::SIGCONT);
-            let _ = self.0.kill();
-            let _ = self.0.wait();
-        }
-    }
+    use crate::common::{binary, Reap};
 
     fn state(socket: &Path) -> String {
         let o = Command::new(binary())

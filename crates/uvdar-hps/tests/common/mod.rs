@@ -126,3 +126,50 @@ pub fn code(e: uvdar_hps::control::ClientError) -> uvdar_hps::control::ErrorCode
 pub fn binary() -> PathBuf {
     PathBuf::from(env!("CARGO_BIN_EXE_uvdar-hps"))
 }
+
+/// A child process killed (after a SIGCONT, in case a test stopped it) when dropped, so a
+/// failing assertion leaves no process behind.
+pub struct Reap(pub std::process::Child);
+
+impl Drop for Reap {
+    fn drop(&mut self) {
+        use nix::sys::signal::{kill, Signal};
+        if let Ok(pid) = i32::try_from(self.0.id()) {
+            let _ = kill(nix::unistd::Pid::from_raw(pid), Signal::SIGCONT);
+        }
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// `uvdar-hps twin --devroot DEVROOT` as its own process, once its interrupt socket is there.
+pub fn twin_process(devroot: &std::path::Path) -> Reap {
+    let twin = Reap(
+        std::process::Command::new(binary())
+            .args(["twin", "--devroot"])
+            .arg(devroot)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let deadline = std::time::Instant::now() + Duration::from_secs(20);
+    while !devroot.join("uvdar-irq.sock").exists() {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the twin made no devroot"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    twin
+}
+
+/// `status --json` of the daemon on `socket` (null when it does not answer).
+pub fn status_of(socket: &std::path::Path) -> Value {
+    let o = std::process::Command::new(binary())
+        .args(["status", "--json", "--control-socket"])
+        .arg(socket)
+        .output()
+        .unwrap();
+    serde_json::from_slice(&o.stdout).unwrap_or_default()
+}
