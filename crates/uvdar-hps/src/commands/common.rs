@@ -9,6 +9,38 @@ use serde_json::Value;
 use crate::control::{Client, ClientError, ErrorCode};
 use crate::error::CliError;
 
+/// The outputs `run` and `demo` can switch on from the command line.
+#[derive(Debug, Clone, clap::Args)]
+pub struct OutputArgs {
+    /// Publish to the flight computer's ROS 1 master at URI (enables `[ros]`, docs/ros.md).
+    #[arg(long, value_name = "URI")]
+    pub ros_master: Option<String>,
+    /// The UAV's name in the ROS topics (`/<NAME>/uvdar/blinkers_seen`), with --ros-master.
+    #[arg(long, value_name = "NAME", default_value = "uav1")]
+    pub uav_name: String,
+    /// Serve the live view (Foxglove WebSocket) on ADDR, e.g. 127.0.0.1:8765 (enables `[live]`
+    /// with this bind address).
+    #[arg(long, value_name = "ADDR")]
+    pub live: Option<std::net::SocketAddr>,
+}
+
+impl OutputArgs {
+    /// Switch the outputs on in `config` (a bad `--ros-master` is a usage error).
+    pub fn apply(&self, config: &mut crate::config::Config) -> Result<(), CliError> {
+        if let Some(uri) = &self.ros_master {
+            config
+                .ros
+                .enable(uri, &self.uav_name)
+                .map_err(|e| CliError::usage(crate::error::chain(&e)))?;
+        }
+        if let Some(addr) = self.live {
+            config.live.enabled = true;
+            config.live.bind = addr;
+        }
+        Ok(())
+    }
+}
+
 /// Default control socket path.
 pub const DEFAULT_SOCKET: &str = "/run/uvdar/control.sock";
 

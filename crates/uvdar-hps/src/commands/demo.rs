@@ -34,15 +34,9 @@ pub struct DemoArgs {
     /// Exit with code 5 when the id recall is below this (0–1).
     #[arg(long)]
     pub min_recall: Option<f64>,
-    /// Publish to the flight computer's ROS 1 master at URI (enables `[ros]`, docs/ros.md).
-    #[arg(long, value_name = "URI")]
-    pub ros_master: Option<String>,
-    /// The UAV's name in the ROS topics (`/<NAME>/uvdar/blinkers_seen`), with --ros-master.
-    #[arg(long, value_name = "NAME", default_value = "uav1")]
-    pub uav_name: String,
-    /// Serve the live view (Foxglove WebSocket) on ADDR, e.g. 127.0.0.1:8765.
-    #[arg(long, value_name = "ADDR")]
-    pub live: Option<std::net::SocketAddr>,
+    /// The outputs that can be switched on from the command line.
+    #[command(flatten)]
+    pub outputs: super::common::OutputArgs,
 }
 
 /// Run the subcommand.
@@ -65,16 +59,7 @@ pub fn run(args: DemoArgs) -> CliResult {
     let mut config = Config::default();
     config.recording.autostart = true;
     config.recording.directory = std::path::absolute(&args.out).unwrap_or(args.out.clone());
-    if let Some(uri) = &args.ros_master {
-        config
-            .ros
-            .enable(uri, &args.uav_name)
-            .map_err(|e| CliError::usage(crate::error::chain(&e)))?;
-    }
-    if let Some(addr) = args.live {
-        config.live.enabled = true;
-        config.live.bind = addr;
-    }
+    args.outputs.apply(&mut config)?;
     let (tx, rx) = mpsc::channel::<Arc<ProcessedFrame>>();
     let setup = Setup {
         config,

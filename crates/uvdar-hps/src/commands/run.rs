@@ -36,16 +36,9 @@ pub struct RunArgs {
     /// Control socket (overrides control.socket).
     #[arg(long, value_name = "PATH")]
     pub control_socket: Option<PathBuf>,
-    /// Publish to the flight computer's ROS 1 master at URI (enables `[ros]`, docs/ros.md).
-    #[arg(long, value_name = "URI")]
-    pub ros_master: Option<String>,
-    /// The UAV's name in the ROS topics (`/<NAME>/uvdar/blinkers_seen`), with --ros-master.
-    #[arg(long, value_name = "NAME", default_value = "uav1")]
-    pub uav_name: String,
-    /// Serve the live view (Foxglove WebSocket) on ADDR, e.g. 127.0.0.1:8765 (enables [live]
-    /// with this bind address).
-    #[arg(long, value_name = "ADDR")]
-    pub live: Option<std::net::SocketAddr>,
+    /// The outputs that can be switched on from the command line.
+    #[command(flatten)]
+    pub outputs: super::common::OutputArgs,
 }
 
 /// Run the subcommand.
@@ -73,16 +66,7 @@ pub fn run(args: RunArgs) -> CliResult {
     if let Some(dir) = args.recordings {
         config.recording.directory = dir;
     }
-    if let Some(uri) = &args.ros_master {
-        config
-            .ros
-            .enable(uri, &args.uav_name)
-            .map_err(|e| CliError::usage(crate::error::chain(&e)))?;
-    }
-    if let Some(addr) = args.live {
-        config.live.enabled = true;
-        config.live.bind = addr;
-    }
+    args.outputs.apply(&mut config)?;
     let socket = args
         .control_socket
         .unwrap_or_else(|| config.control.socket.clone());
