@@ -102,6 +102,11 @@ def main():
         stdout=log,
         stderr=subprocess.STDOUT,
     )
+    # The clients stand for laptops on the drone's network: on the board they do not share its
+    # CPU. Here they share 2 cores with the daemon and its real-time twin, so this process (the
+    # three Python clients, the checks) and the node client it starts run at the lowest
+    # priority; the daemon, started above, keeps its own.
+    os.nice(19)
     try:
         st = None
         deadline = time.time() + 60
@@ -240,7 +245,14 @@ def main():
     clean = base[0] >= 58 and base[1] == 0
     if clean:
         check(clients_w[0] >= 58, f"with clients {clients_w[0]:.1f} FPS")
-        check(clients_w[1] == 0, f"with clients {clients_w[1]} frames dropped")
+        # The pipeline itself drops nothing: no HT4D queue drop (the live sink's own drops are
+        # checked below). Frame-number gaps — frames the host did not service in time because
+        # the in-process twin, the daemon and the 4 clients share 2 cores — are allowed up to
+        # 1 % and printed; on an idle CI machine they were 2-3 of 720 (docs/live-view.md).
+        tracker = (mid["tracker_drops"] - w0["tracker_drops"]) if (mid and w0) else 1
+        check(tracker == 0, f"with clients {tracker} frames dropped at the HT4D queue")
+        check(clients_w[1] <= 0.01 * max(clients_w[2], 1),
+              f"with clients {clients_w[1]} frames lost of {clients_w[2]}")
     else:
         print("live-twin: the machine is loaded (the baseline misses 60 FPS): comparing with it")
         check(clients_w[0] >= base[0] - 2, f"with clients {clients_w[0]:.1f} FPS vs {base[0]:.1f}")
