@@ -18,36 +18,7 @@ mod tests {
     use nix::unistd::Pid;
     use uvdar_irq::IrqDevice;
 
-    use crate::common::{binary, status_of as status, Reap};
-
-    fn wait_running(socket: &Path, within: Duration) -> serde_json::Value {
-        let deadline = Instant::now() + within;
-        loop {
-            let s = status(socket);
-            if s["state"] == "running" {
-                return s;
-            }
-            assert!(Instant::now() < deadline, "not running: {s}");
-            std::thread::sleep(Duration::from_millis(100));
-        }
-    }
-
-    fn daemon(devroot: &Path, dir: &Path, socket: &Path) -> Reap {
-        let _ = std::fs::remove_file(socket);
-        Reap(
-            Command::new(binary())
-                .args(["run", "--devroot"])
-                .arg(devroot)
-                .arg("--control-socket")
-                .arg(socket)
-                .arg("--recordings")
-                .arg(dir.join("rec"))
-                .stdout(Stdio::null())
-                .stderr(Stdio::null())
-                .spawn()
-                .unwrap(),
-        )
-    }
+    use crate::common::{binary, devroot_daemon, wait_for_state, Reap};
 
     /// The masked flags of the twin's lines, from a fresh connection's line table.
     fn masked(devroot: &Path) -> Vec<(String, bool)> {
@@ -82,8 +53,8 @@ mod tests {
             std::thread::sleep(Duration::from_millis(50));
         }
         let socket = dir.path().join("c.sock");
-        let mut first = daemon(&devroot, dir.path(), &socket);
-        wait_running(&socket, Duration::from_secs(20));
+        let mut first = devroot_daemon(&devroot, dir.path(), &socket);
+        wait_for_state(&socket, "running", Duration::from_secs(20));
 
         kill(Pid::from_raw(first.0.id() as i32), Signal::SIGKILL).unwrap();
         first.0.wait().unwrap();
@@ -104,8 +75,8 @@ mod tests {
             masked(&devroot)
         );
 
-        let _second = daemon(&devroot, dir.path(), &socket);
-        let s = wait_running(&socket, Duration::from_secs(20));
+        let _second = devroot_daemon(&devroot, dir.path(), &socket);
+        let s = wait_for_state(&socket, "running", Duration::from_secs(20));
         assert!(s["frames"].as_u64().unwrap() > 0, "{s}");
         assert!(s["interrupts"]["frame"].as_u64().unwrap() > 0, "{s}");
         assert!(s["interrupts"]["dma0"].as_u64().unwrap() > 0, "{s}");

@@ -11,14 +11,14 @@ mod common;
 
 #[cfg(test)]
 mod tests {
-    use std::process::{Command, Stdio};
-    use std::time::{Duration, Instant};
+
+    use std::time::Duration;
 
     use nix::sys::signal::{kill, Signal};
     use nix::unistd::Pid;
     use serde_json::Value;
 
-    use crate::common::{binary, status_of as status, twin_process, Reap};
+    use crate::common::{devroot_daemon, status_of as status, twin_process, wait_for_state};
 
     fn n(v: &Value, key: &str) -> u64 {
         v[key].as_u64().unwrap_or_else(|| panic!("{key} in {v}"))
@@ -40,24 +40,8 @@ mod tests {
         let devroot = dir.path().join("dev");
         let _twin = twin_process(&devroot);
         let socket = dir.path().join("c.sock");
-        let daemon = Reap(
-            Command::new(binary())
-                .args(["run", "--devroot"])
-                .arg(&devroot)
-                .arg("--control-socket")
-                .arg(&socket)
-                .arg("--recordings")
-                .arg(dir.path().join("rec"))
-                .stdout(Stdio::null())
-                .stderr(Stdio::null())
-                .spawn()
-                .unwrap(),
-        );
-        let deadline = Instant::now() + Duration::from_secs(30);
-        while status(&socket)["state"] != "running" {
-            assert!(Instant::now() < deadline, "never running");
-            std::thread::sleep(Duration::from_millis(100));
-        }
+        let daemon = devroot_daemon(&devroot, dir.path(), &socket);
+        wait_for_state(&socket, "running", Duration::from_secs(30));
         let before = status(&socket);
         let pid = Pid::from_raw(i32::try_from(daemon.0.id()).unwrap());
         kill(pid, Signal::SIGSTOP).unwrap();

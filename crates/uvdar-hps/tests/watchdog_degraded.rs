@@ -17,7 +17,7 @@ mod tests {
     use nix::sys::signal::{kill, Signal};
     use nix::unistd::Pid;
 
-    use crate::common::{binary, Reap};
+    use crate::common::{binary, wait_for_state, Reap};
 
     fn state(socket: &Path) -> String {
         let o = Command::new(binary())
@@ -42,18 +42,6 @@ mod tests {
             }
         }
         pings
-    }
-
-    fn wait_for_state(socket: &Path, want: &str, within: Duration) {
-        let deadline = Instant::now() + within;
-        loop {
-            let s = state(socket);
-            if s == want {
-                return;
-            }
-            assert!(Instant::now() < deadline, "state {s:?}, wanted {want:?}");
-            std::thread::sleep(Duration::from_millis(100));
-        }
     }
 
     #[test]

@@ -173,3 +173,46 @@ pub fn status_of(socket: &std::path::Path) -> Value {
         .unwrap();
     serde_json::from_slice(&o.stdout).unwrap_or_default()
 }
+
+/// Wait until the daemon on `socket` reports `state == want`; returns that status.
+///
+/// # Panics
+/// If it does not within `within`, with the last status in the message.
+pub fn wait_for_state(socket: &std::path::Path, want: &str, within: Duration) -> Value {
+    let deadline = std::time::Instant::now() + within;
+    loop {
+        let s = status_of(socket);
+        if s["state"] == want {
+            return s;
+        }
+        assert!(
+            std::time::Instant::now() < deadline,
+            "state {}, wanted {want:?}: {s}",
+            s["state"]
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+/// `uvdar-hps run --devroot DEVROOT` as its own process, recording into `dir/rec`, on
+/// `socket` (a socket left by a killed daemon is removed first).
+pub fn devroot_daemon(
+    devroot: &std::path::Path,
+    dir: &std::path::Path,
+    socket: &std::path::Path,
+) -> Reap {
+    let _ = std::fs::remove_file(socket);
+    Reap(
+        std::process::Command::new(binary())
+            .args(["run", "--devroot"])
+            .arg(devroot)
+            .arg("--control-socket")
+            .arg(socket)
+            .arg("--recordings")
+            .arg(dir.join("rec"))
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap(),
+    )
+}
