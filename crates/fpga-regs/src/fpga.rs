@@ -7,7 +7,8 @@
 
 use crate::bus::{BusError, RegisterBus};
 use crate::regmap::{self, Register};
-use crate::values::{Control, DetBufConfig, DetLast, IrqSet, Status, Thresholds, Version};
+use crate::thresholds::Thresholds;
+use crate::values::{Control, DetBufConfig, DetLast, IrqSet, Status, Version};
 
 /// Errors of the register block.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]

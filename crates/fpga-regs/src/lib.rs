@@ -47,12 +47,12 @@ pub mod regmap;
 mod sungrid;
 #[cfg(any(test, feature = "testing"))]
 pub mod testing;
+pub mod thresholds;
 pub mod values;
 
 pub use bus::{BusError, RegisterBus};
 pub use detection::{Detection, DetectionError, Kind};
 pub use fpga::{Fpga, FpgaError};
 pub use mmio::{Caching, MapError, MmioRegion};
-pub use values::{
-    Control, DetBufConfig, DetLast, IrqSet, Status, Thresholds, Version, VideoSource,
-};
+pub use thresholds::{ThresholdError, Thresholds};
+pub use values::{Control, DetBufConfig, DetLast, IrqSet, Status, Version, VideoSource};

@@ -2,7 +2,7 @@
 //! Typed values of the registers in [`crate::regmap`]: decode a raw register snapshot once, or
 //! build the raw value to write. Bit positions come only from the regmap fields.
 
-use crate::regmap::{control, det_buf_config, det_last, irq, status, thresholds, version};
+use crate::regmap::{control, det_buf_config, det_last, irq, status, version};
 
 /// Register-interface version read from [`crate::regmap::VERSION`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -105,47 +105,6 @@ impl Status {
         let v = status::PAUSED.put(v, self.paused as u32);
         let v = status::REPLAY_READY.put(v, self.replay_ready as u32);
         status::DET_OVERFLOW.put(v, self.det_overflow as u32)
-    }
-}
-
-/// The three FAST thresholds of [`crate::regmap::THRESHOLDS`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Thresholds {
-    /// A centre pixel must be brighter than this to be a candidate.
-    pub marker: u8,
-    /// Centre minus ring pixel must be at least this for the ring to accept.
-    pub diff: u8,
-    /// A centre pixel brighter than this may be a sun pixel.
-    pub sun: u8,
-}
-
-impl Thresholds {
-    /// The FPGA launch file's defaults (120 / 60 / 240), also the register's reset value.
-    pub const DEFAULT: Thresholds = Thresholds {
-        marker: 120,
-        diff: 60,
-        sun: 240,
-    };
-
-    /// Decode the raw register value.
-    pub const fn from_bits(raw: u32) -> Self {
-        Self {
-            marker: thresholds::MARKER.get_u8(raw),
-            diff: thresholds::DIFF.get_u8(raw),
-            sun: thresholds::SUN.get_u8(raw),
-        }
-    }
-    /// The raw register value: `marker | diff << 8 | sun << 16`.
-    pub const fn to_bits(self) -> u32 {
-        let v = thresholds::MARKER.put(0, self.marker as u32);
-        let v = thresholds::DIFF.put(v, self.diff as u32);
-        thresholds::SUN.put(v, self.sun as u32)
-    }
-}
-
-impl Default for Thresholds {
-    fn default() -> Self {
-        Self::DEFAULT
     }
 }
 
@@ -279,18 +238,6 @@ impl std::ops::BitOr for IrqSet {
 mod tests {
     use super::*;
     use crate::regmap;
-
-    #[test]
-    fn thresholds_pack_as_the_ros_driver() {
-        let t = Thresholds {
-            marker: 0x11,
-            diff: 0x22,
-            sun: 0x33,
-        };
-        assert_eq!(t.to_bits(), 0x0033_2211);
-        assert_eq!(Thresholds::from_bits(0xFF33_2211), t);
-        assert_eq!(Thresholds::DEFAULT.to_bits(), regmap::THRESHOLDS.reset);
-    }
 
     #[test]
     fn control_roundtrips_every_combination() {

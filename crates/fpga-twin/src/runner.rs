@@ -59,7 +59,7 @@ impl Core {
         let res = self.run_loop();
         if let Err(e) = &res {
             let mut s = self.lock();
-            s.failed = Some(error_chain(e));
+            s.failed = Some(error_report::chain(e));
             self.shared.1.notify_all();
         }
         res
@@ -175,7 +175,7 @@ impl Core {
         let mut s = self.lock();
         s.stats.ticks += 1;
         if let Some(e) = source_err {
-            s.failed.get_or_insert_with(|| error_chain(&e));
+            s.failed.get_or_insert_with(|| error_report::chain(&e));
         }
         if let Some(n) = rep.frame {
             s.stats.frames += 1;
@@ -289,15 +289,4 @@ impl Core {
         // Fire at once, in the order the events happened.
         self.fire_asserted_line(line)
     }
-}
-
-fn error_chain(e: &dyn std::error::Error) -> String {
-    let mut msg = e.to_string();
-    let mut src = e.source();
-    while let Some(s) = src {
-        msg.push_str(": ");
-        msg.push_str(&s.to_string());
-        src = s.source();
-    }
-    msg
 }

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::thresholds::Thresholds;
+use fpga_regs::Thresholds;
 
 /// Errors of loading or validating a configuration.
 #[derive(Debug, thiserror::Error)]
@@ -859,8 +859,8 @@ mod tests {
     #[test]
     fn partial_thresholds_take_the_other_defaults() {
         let c = parse("[thresholds]\nmarker = 100\n").unwrap();
-        assert_eq!((c.thresholds.marker(), c.thresholds.diff()), (100, 60));
-        assert_eq!(c.thresholds.sun(), 240);
+        assert_eq!((c.thresholds.marker, c.thresholds.diff), (100, 60));
+        assert_eq!(c.thresholds.sun, 240);
         let e = parse("[thresholds]\nmarker = 50\n").unwrap_err();
         assert!(e.to_string().contains("diff threshold 60"), "{e}");
     }

@@ -78,36 +78,4 @@ impl CliError {
 /// Result of a subcommand.
 pub type CliResult = Result<(), CliError>;
 
-/// `e` and its sources as one line, `outer: cause: root cause` — each message once (the
-/// `#[error]` texts do not repeat their source).
-pub fn chain(e: &(dyn std::error::Error + 'static)) -> String {
-    let mut s = e.to_string();
-    let mut cur = e.source();
-    while let Some(c) = cur {
-        let m = c.to_string();
-        if !s.ends_with(&m) {
-            s.push_str(": ");
-            s.push_str(&m);
-        }
-        cur = c.source();
-    }
-    s
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[derive(Debug, thiserror::Error)]
-    #[error("cannot open the config")]
-    struct Outer(#[source] std::io::Error);
-
-    #[test]
-    fn the_chain_names_every_cause_once() {
-        let e = Outer(std::io::Error::new(
-            std::io::ErrorKind::NotFound,
-            "no such file",
-        ));
-        assert_eq!(chain(&e), "cannot open the config: no such file");
-    }
-}
+pub use error_report::chain;

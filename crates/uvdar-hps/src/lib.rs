@@ -24,6 +24,5 @@ pub mod runner;
 pub mod sequences;
 pub mod stats;
 pub mod status;
-pub mod thresholds;
 #[cfg(feature = "twin")]
 pub mod twin_env;

@@ -9,7 +9,7 @@ use std::fmt::Write as _;
 use serde::{Deserialize, Serialize};
 
 use crate::daemon::sink::SinkReport;
-use crate::thresholds::Thresholds;
+use fpga_regs::Thresholds;
 
 /// Life-cycle state of the pipeline.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -268,9 +268,7 @@ impl Status {
         let _ = writeln!(
             s,
             "thresholds:         marker {} diff {} sun {}",
-            t.marker(),
-            t.diff(),
-            t.sun()
+            t.marker, t.diff, t.sun
         );
         let _ = writeln!(s, "uptime:             {:.0} s", self.uptime_s);
         s

@@ -4,6 +4,7 @@
 //! These are plain data types with no dependency on the tracker or the twin, so the daemon (and
 //! the offline `rerun` tool) can fill them from whatever produced the values.
 
+pub use fpga_regs::Thresholds;
 use std::collections::BTreeMap;
 
 /// Image width of the MT9V034 sensor / FPGA frame buffer (defined in `fpga_regs::map`).
@@ -191,17 +192,6 @@ pub struct EmitterRecord {
     pub y: f64,
     /// Whether it is lit and inside the image in this frame.
     pub visible: bool,
-}
-
-/// FAST thresholds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct Thresholds {
-    /// Marker threshold.
-    pub marker: u8,
-    /// Difference threshold.
-    pub diff: u8,
-    /// Sun threshold.
-    pub sun: u8,
 }
 
 /// Daemon health, recorded on `/uvdar/status` (about once a second).

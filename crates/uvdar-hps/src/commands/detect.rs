@@ -14,6 +14,7 @@ use fast_detect::{DetectError, Detections, Detector, DetectorConfig, Point};
 use fpga_regs::map::{FRAME_HEIGHT, FRAME_WIDTH};
 
 use crate::error::{CliError, CliResult};
+use crate::input::{load_frame_png, read_regular, InputError};
 
 /// Arguments of `uvdar-hps detect`.
 #[derive(Debug, clap::Args)]
@@ -28,40 +29,10 @@ pub struct DetectArgs {
 /// Errors of `uvdar-hps detect`.
 #[derive(Debug, thiserror::Error)]
 pub enum DetectCmdError {
-    /// A file could not be read (exit 1).
-    #[error("cannot read {}: {error}", path.display())]
-    Read {
-        /// The file.
-        path: PathBuf,
-        /// The OS error (shown in the message, so not a `source`).
-        error: io::Error,
-    },
-    /// A file is not a decodable image (exit 3).
-    #[error("{} is not a readable PNG: {reason}", path.display())]
-    Decode {
-        /// The file.
-        path: PathBuf,
-        /// The decoder's explanation.
-        reason: String,
-    },
-    /// The image is not 8-bit greyscale (exit 3).
-    #[error("{} is {color}, not 8-bit greyscale", path.display())]
-    NotGrey {
-        /// The file.
-        path: PathBuf,
-        /// Its colour type.
-        color: String,
-    },
-    /// The image is not 752×480 (exit 3).
-    #[error("{} is {width}x{height}, expected {FRAME_WIDTH}x{FRAME_HEIGHT}", path.display())]
-    WrongSize {
-        /// The file.
-        path: PathBuf,
-        /// Its width.
-        width: u32,
-        /// Its height.
-        height: u32,
-    },
+    /// The image, the mask or the configuration file was refused (cannot be read: exit 1;
+    /// not a regular file, too large, not a 752×480 grey PNG: exit 3).
+    #[error(transparent)]
+    Input(#[from] InputError),
     /// The configuration is not valid JSON of the expected shape (exit 3).
     #[error("bad detector configuration {}: {reason}", path.display())]
     Config {
@@ -79,21 +50,22 @@ pub enum DetectCmdError {
         value: i64,
     },
     /// The detector refused the input (exit 3).
-    #[error("detector: {error}")]
-    Detect {
-        /// The detector's error.
-        error: DetectError,
-    },
+    #[error("detector")]
+    Detect(#[source] DetectError),
 }
 
 impl From<DetectCmdError> for CliError {
     fn from(e: DetectCmdError) -> Self {
+        let message = crate::error::chain(&e);
         match e {
-            DetectCmdError::Read { .. } => CliError::failure(e.to_string()),
-            _ => CliError::bad_data(e.to_string()),
+            DetectCmdError::Input(InputError::Io { .. }) => CliError::failure(message),
+            _ => CliError::bad_data(message),
         }
     }
 }
+
+/// Largest detector configuration file read.
+const CONFIG_MAX_BYTES: u64 = 64 << 10;
 
 #[derive(Debug, Default, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -110,11 +82,8 @@ fn threshold(key: &'static str, value: i64) -> Result<u8, DetectCmdError> {
 
 /// Read a configuration file: the detector configuration and the mask path, if any.
 fn load_config(path: &Path) -> Result<(DetectorConfig, Option<PathBuf>), DetectCmdError> {
-    let text = std::fs::read_to_string(path).map_err(|error| DetectCmdError::Read {
-        path: path.into(),
-        error,
-    })?;
-    let raw: RawConfig = serde_json::from_str(&text).map_err(|e| DetectCmdError::Config {
+    let bytes = read_regular(path, CONFIG_MAX_BYTES)?;
+    let raw: RawConfig = serde_json::from_slice(&bytes).map_err(|e| DetectCmdError::Config {
         path: path.into(),
         reason: e.to_string(),
     })?;
@@ -134,48 +103,19 @@ fn load_config(path: &Path) -> Result<(DetectorConfig, Option<PathBuf>), DetectC
     Ok((cfg, raw.mask.map(|m| base.join(m))))
 }
 
-/// Read a 752×480 8-bit grey PNG (a regular file; the size is checked from the header before
-/// decoding, see [`crate::input::load_frame_png`]).
-pub fn load_frame(path: &Path) -> Result<Vec<u8>, DetectCmdError> {
-    use crate::input::InputError;
-    crate::input::load_frame_png(path).map_err(|e| match e {
-        InputError::Io { path, source } => DetectCmdError::Read {
-            path,
-            error: source,
-        },
-        e @ (InputError::NotRegular { .. } | InputError::TooLarge { .. }) => {
-            DetectCmdError::Decode {
-                path: path.into(),
-                reason: e.to_string(),
-            }
-        }
-        InputError::Decode { path, reason } => DetectCmdError::Decode { path, reason },
-        InputError::NotGrey { path, color } => DetectCmdError::NotGrey { path, color },
-        InputError::WrongSize {
-            path,
-            width,
-            height,
-        } => DetectCmdError::WrongSize {
-            path,
-            width,
-            height,
-        },
-    })
-}
-
 /// Detect on the frame at `image` with an optional configuration file.
 pub fn detect_file(image: &Path, config: Option<&Path>) -> Result<Detections, DetectCmdError> {
     let (cfg, mask_path) = match config {
         Some(p) => load_config(p)?,
         None => (DetectorConfig::default(), None),
     };
-    let frame = load_frame(image)?;
-    let mask = mask_path.as_deref().map(load_frame).transpose()?;
-    let mut detector = Detector::new(cfg, FRAME_WIDTH, FRAME_HEIGHT)
-        .map_err(|error| DetectCmdError::Detect { error })?;
+    let frame = load_frame_png(image)?;
+    let mask = mask_path.as_deref().map(load_frame_png).transpose()?;
+    let mut detector =
+        Detector::new(cfg, FRAME_WIDTH, FRAME_HEIGHT).map_err(DetectCmdError::Detect)?;
     detector
         .detect(&frame, mask.as_deref())
-        .map_err(|error| DetectCmdError::Detect { error })
+        .map_err(DetectCmdError::Detect)
 }
 
 fn json_points(out: &mut String, points: &[Point]) {
@@ -236,11 +176,15 @@ mod tests {
         let e = threshold("threshold_sun", 256).unwrap_err();
         assert_eq!(e.to_string(), "threshold_sun = 256 is outside 0..=255");
         assert_eq!(CliError::from(e).exit, crate::error::Exit::BadData);
-        let e = DetectCmdError::Read {
-            path: "x".into(),
-            error: io::ErrorKind::NotFound.into(),
-        };
-        assert_eq!(CliError::from(e).exit, crate::error::Exit::Failure);
+        let e = detect_file(Path::new("/nonexistent/frame.png"), None).unwrap_err();
+        let cli = CliError::from(e);
+        assert_eq!(cli.exit, crate::error::Exit::Failure);
+        assert!(
+            cli.message
+                .starts_with("cannot read /nonexistent/frame.png: "),
+            "{}",
+            cli.message
+        );
         assert!(threshold("threshold", -1).is_err());
     }
 }

@@ -5,7 +5,7 @@ use serde_json::{json, Value};
 
 use super::common::{ControlArgs, TIMEOUT};
 use crate::error::{CliError, CliResult};
-use crate::thresholds::Thresholds;
+use fpga_regs::Thresholds;
 
 /// Arguments of `uvdar-hps threshold`.
 #[derive(Debug, clap::Args)]
@@ -50,7 +50,7 @@ fn print(v: &Value, as_json: bool) -> CliResult {
     if as_json {
         super::common::print_json(v)?;
     } else {
-        println!("marker {} diff {} sun {}", t.marker(), t.diff(), t.sun());
+        println!("marker {} diff {} sun {}", t.marker, t.diff, t.sun);
     }
     Ok(())
 }

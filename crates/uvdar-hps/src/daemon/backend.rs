@@ -9,7 +9,7 @@ use std::time::Duration;
 use mio::{Registry, Token};
 
 pub use super::frame::{DetectionFrame, HwFrame, SlotLease};
-use crate::thresholds::Thresholds;
+use fpga_regs::Thresholds;
 
 /// Errors of the backend.
 #[derive(Debug, thiserror::Error)]
@@ -81,7 +81,7 @@ pub enum BackendError {
     Window(#[source] fpga_regs::BusError),
     /// The thresholds the FPGA holds are not a valid set.
     #[error("the fpga holds invalid thresholds")]
-    Thresholds(#[source] crate::thresholds::ThresholdError),
+    Thresholds(#[source] fpga_regs::ThresholdError),
     /// The interrupt device failed or closed.
     #[error("interrupt device")]
     Irq(#[source] uvdar_irq::IrqError),

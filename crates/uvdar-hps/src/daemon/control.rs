@@ -292,6 +292,6 @@ impl<B: Backend> Daemon<B> {
     }
 }
 
-fn thresholds_json(t: crate::thresholds::Thresholds) -> Value {
-    json!({ "marker": t.marker(), "diff": t.diff(), "sun": t.sun() })
+fn thresholds_json(t: fpga_regs::Thresholds) -> Value {
+    json!({ "marker": t.marker, "diff": t.diff, "sun": t.sun })
 }

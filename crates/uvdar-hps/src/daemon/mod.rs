@@ -50,7 +50,7 @@ use self::sink::{QueuedSink, Sink};
 use self::tracker::Engine;
 use crate::config::Config;
 use crate::control::server::{ControlServer, Limits};
-use crate::thresholds::Thresholds;
+use fpga_regs::Thresholds;
 
 const IRQ: Token = Token(0);
 const SIGNALS: Token = Token(1);
@@ -428,9 +428,9 @@ impl<B: Backend> Daemon<B> {
         self.thresholds = t;
         self.opts.config.thresholds = t;
         tracing::info!(
-            marker = t.marker(),
-            diff = t.diff(),
-            sun = t.sun(),
+            marker = t.marker,
+            diff = t.diff,
+            sun = t.sun,
             "thresholds set"
         );
         Ok(())

@@ -20,7 +20,7 @@ use super::frame::{FrameDetections, ProcessedFrame};
 use super::sink::{Delivery, Sink};
 use crate::config::RecordingConfig;
 use crate::status::{RecordingStatus, Status};
-use crate::thresholds::Thresholds;
+use fpga_regs::Thresholds;
 
 /// Why a recording could not start or stop.
 #[derive(Debug, thiserror::Error)]
@@ -67,15 +67,6 @@ pub struct SessionInfo {
     pub scene_seed: Option<u64>,
 }
 
-/// Convert our thresholds into the recorder's.
-pub fn rec_thresholds(t: Thresholds) -> uvdar_record::Thresholds {
-    uvdar_record::Thresholds {
-        marker: t.marker(),
-        diff: t.diff(),
-        sun: t.sun(),
-    }
-}
-
 impl Recording {
     /// Whether a session is open (the recorder may still have stopped by itself).
     pub fn is_active(&self) -> bool {
@@ -110,7 +101,7 @@ impl Recording {
         let meta = RecordingMetadata {
             daemon_version: env!("CARGO_PKG_VERSION").into(),
             config: info.config_toml.clone(),
-            thresholds: rec_thresholds(info.thresholds),
+            thresholds: info.thresholds,
             fpga_design_id: info.design_id.clone(),
             scene_seed: info.scene_seed,
             extra: [("clock".to_owned(), CLOCK_NOTE.to_owned())].into(),
@@ -275,7 +266,7 @@ fn status_record(s: &Status) -> StatusRecord {
         ht4d_p50_ms: s.ht4d_p50_ms.unwrap_or(0.0),
         ht4d_p99_ms: s.ht4d_p99_ms.unwrap_or(0.0),
         latency_p99_ms: s.latency_p99_ms.unwrap_or(0.0),
-        thresholds: rec_thresholds(s.thresholds),
+        thresholds: s.thresholds,
         fpga_design_id: s.design_id.clone(),
     }
 }

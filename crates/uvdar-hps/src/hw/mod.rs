@@ -48,7 +48,8 @@ use crate::daemon::backend::{
     Backend, BackendError, DetectionFrame, HwEvent, HwFrame, ImageSource, SlotLease,
 };
 use crate::daemon::frame::ImageMiss;
-use crate::thresholds::Thresholds;
+use crate::error::chain;
+use fpga_regs::Thresholds;
 
 /// Names of the lines the pipeline needs.
 const FRAME_LINE: &str = "frame";
@@ -104,18 +105,6 @@ fn open_err(path: &Path, e: impl std::fmt::Display) -> BackendError {
         path: path.display().to_string(),
         reason: e.to_string(),
     }
-}
-
-/// An error and its sources, `: `-separated.
-fn chain(e: &dyn std::error::Error) -> String {
-    let mut msg = e.to_string();
-    let mut src = e.source();
-    while let Some(s) = src {
-        msg.push_str(": ");
-        msg.push_str(&s.to_string());
-        src = s.source();
-    }
-    msg
 }
 
 fn bus(e: FpgaError) -> BackendError {
@@ -520,17 +509,12 @@ impl Backend for HwBackend {
     }
 
     fn set_thresholds(&mut self, t: Thresholds) -> Result<(), BackendError> {
-        let regs = fpga_regs::Thresholds {
-            marker: t.marker(),
-            diff: t.diff(),
-            sun: t.sun(),
-        };
-        self.fpga.set_thresholds(regs).map_err(bus)
+        self.fpga.set_thresholds(t).map_err(bus)
     }
 
     fn thresholds(&self) -> Result<Thresholds, BackendError> {
         let t = self.fpga.thresholds().map_err(bus)?;
-        Thresholds::new(t.marker, t.diff, t.sun).map_err(BackendError::Thresholds)
+        t.validated().map_err(BackendError::Thresholds)
     }
 
     fn fpga_dropped(&self) -> u64 {
