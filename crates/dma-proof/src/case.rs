@@ -7,34 +7,7 @@
 
 use crate::outcome::{Outcome, Report};
 
-/// Initial contents of a region.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Fill {
-    /// Pseudo-random bytes from this seed (xorshift32), so stale data never matches.
-    Random(u32),
-    /// One byte repeated (canaries around destinations).
-    Byte(u8),
-}
-
-impl Fill {
-    /// The `len` bytes of this fill.
-    pub fn bytes(self, len: usize) -> Vec<u8> {
-        match self {
-            Fill::Byte(b) => vec![b; len],
-            Fill::Random(seed) => {
-                let mut x = seed | 1;
-                (0..len)
-                    .map(|_| {
-                        x ^= x << 13;
-                        x ^= x >> 17;
-                        x ^= x << 5;
-                        (x >> 24) as u8
-                    })
-                    .collect()
-            }
-        }
-    }
-}
+pub use crate::fill::Fill;
 
 /// A memory range the case initialises and whose final contents are compared.
 #[derive(Debug, Clone, PartialEq, Eq)]

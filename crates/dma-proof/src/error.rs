@@ -7,7 +7,7 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum ProofError {
     /// Building a case's program failed (a bug in the case list).
-    #[error("case {case}: cannot build its program: {source}")]
+    #[error("case {case}: cannot build its program")]
     Build {
         /// The case.
         case: String,
@@ -39,7 +39,7 @@ pub enum ProofError {
         reason: String,
     },
     /// The register window holds no DMA-330, or a register access failed.
-    #[error("dma-330 at {path}: {source}")]
+    #[error("dma-330 at {path}")]
     Dmac {
         /// Where the window was mapped from.
         path: String,
@@ -47,7 +47,7 @@ pub enum ProofError {
         source: dma330::driver::DmaError,
     },
     /// Mapping a window failed.
-    #[error("cannot map {what}: {source}")]
+    #[error("cannot map {what}")]
     Map {
         /// Which window.
         what: String,
@@ -55,7 +55,7 @@ pub enum ProofError {
         source: fpga_regs::MapError,
     },
     /// The interrupt device failed.
-    #[error("interrupt device {}: {source}", path.display())]
+    #[error("interrupt device {}", path.display())]
     Irq {
         /// The device.
         path: PathBuf,

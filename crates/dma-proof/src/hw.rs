@@ -156,7 +156,7 @@ impl Target for HwTarget {
             .map_err(|e| ProofError::Memory {
                 addr,
                 len: bytes.len(),
-                reason: e.to_string(),
+                reason: error_report::chain(&e),
             })
     }
 
@@ -168,7 +168,7 @@ impl Target for HwTarget {
             .map_err(|e| ProofError::Memory {
                 addr,
                 len,
-                reason: e.to_string(),
+                reason: error_report::chain(&e),
             })
     }
 
@@ -208,7 +208,7 @@ impl Target for HwTarget {
                 self.regs.read32(off).map_err(|e| ProofError::Memory {
                     addr: off as u32,
                     len: 4,
-                    reason: e.to_string(),
+                    reason: error_report::chain(&e),
                 })
             };
             aborted = rd(regs::FSRD)? & 1 != 0 || rd(regs::FSRC)? != 0;

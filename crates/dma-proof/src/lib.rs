@@ -13,21 +13,38 @@
 //! The `dma-proof` binary runs the list; `tests/qemu/run-dma` runs it inside QEMU's
 //! `xilinx-zynq-a9` machine against QEMU's PL330 (docs/dma-proof.md).
 
+//!
+//! The board binary needs only [`selftest`]: it depends on this crate without the default
+//! `proof` feature, which brings the case lists, the fault injection, both executors and the
+//! comparison.
+
+#[cfg(feature = "proof")]
 pub mod case;
+#[cfg(feature = "proof")]
 pub mod cases;
+#[cfg(feature = "proof")]
 pub mod error;
+#[cfg(feature = "proof")]
 pub mod faults;
+pub mod fill;
+#[cfg(feature = "proof")]
 pub mod hw;
+#[cfg(feature = "proof")]
 pub mod model;
+#[cfg(feature = "proof")]
 pub mod outcome;
+#[cfg(feature = "proof")]
 pub mod run;
 pub mod selftest;
 mod sys;
+#[cfg(feature = "proof")]
 pub mod target;
 
+#[cfg(feature = "proof")]
 pub use error::ProofError;
 
 /// The whole case list for a layout.
+#[cfg(feature = "proof")]
 pub fn all_cases(l: &cases::Layout) -> Result<Vec<case::Case>, ProofError> {
     let mut v = cases::copies(l)?;
     v.extend(cases::programs(l)?);

@@ -77,7 +77,7 @@ fn parse() -> Result<Args, String> {
 }
 
 fn run_all<T: Target>(target: &mut T, a: &Args, layout: &Layout) -> Result<bool, String> {
-    let cases = dma_proof::all_cases(layout).map_err(|e| e.to_string())?;
+    let cases = dma_proof::all_cases(layout).map_err(|e| error_report::chain(&e))?;
     let mut model = ModelTarget::new(layout.cfg, layout.base, ARENA_LEN);
     let (mut pass, mut fail) = (0, 0);
     let start = Instant::now();
@@ -140,7 +140,7 @@ fn main() -> ExitCode {
                     println!("dma-proof: abort line present: {}", t.has_abort_line());
                     run_all(&mut t, &a, &layout)
                 }
-                Err(e) => Err(e.to_string()),
+                Err(e) => Err(error_report::chain(&e)),
             }
         }
         other => Err(format!("unknown target {other}")),

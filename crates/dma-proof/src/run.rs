@@ -229,9 +229,11 @@ pub struct Verdict {
 /// divergence) and compare them.
 pub fn check<M: Target, T: Target>(model: &mut M, target: &mut T, case: &Case) -> Verdict {
     let result = (|| {
-        let a = run_case(model, case).map_err(|e| format!("model: {e}"))?;
+        let a = run_case(model, case)
+            .map_err(|e| format!("model: {e}", e = error_report::chain(&e)))?;
         (case.oracle)(case, &a).map_err(|e| format!("model: {e}"))?;
-        let b = run_case(target, case).map_err(|e| format!("{}: {e}", target.label()))?;
+        let b = run_case(target, case)
+            .map_err(|e| format!("{}: {e}", target.label(), e = error_report::chain(&e)))?;
         match (&case.divergence, target.label()) {
             (Some(d), "qemu") => {
                 (d.qemu)(case, &b).map_err(|e| format!("qemu: {e}"))?;

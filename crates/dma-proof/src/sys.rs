@@ -26,17 +26,3 @@ pub(crate) fn start<B: RegisterBus>(
     // this call and are not changed until the runner has stopped or killed the channel.
     unsafe { drv.start(ch, pc, event) }
 }
-
-/// Select the I²C slave `addr` on the open i2c-dev `file` (ioctl `I2C_SLAVE`).
-pub(crate) fn i2c_set_slave(file: &std::fs::File, addr: u16) -> std::io::Result<()> {
-    use std::os::fd::AsRawFd;
-    const I2C_SLAVE: libc::c_ulong = 0x0703;
-    // SAFETY: I2C_SLAVE takes its argument by value (an unsigned long address), so no memory
-    // is passed to the kernel; the descriptor is open for as long as `file` is borrowed.
-    let rc = unsafe { libc::ioctl(file.as_raw_fd(), I2C_SLAVE as _, libc::c_ulong::from(addr)) };
-    if rc < 0 {
-        Err(std::io::Error::last_os_error())
-    } else {
-        Ok(())
-    }
-}

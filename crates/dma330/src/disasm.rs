@@ -15,7 +15,7 @@ use crate::DecodeError;
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum DisasmError {
     /// The bytes at `offset` are not an instruction.
-    #[error("at offset {offset:#x}: {source}")]
+    #[error("at offset {offset:#x}")]
     Decode {
         /// Offset of the bad instruction.
         offset: usize,

@@ -274,7 +274,7 @@ fn waiter_errors_are_reported() {
     unsafe { d.start(ch(0), PROG, Some(ev(0))) }.unwrap();
     let err = d.wait(ch(0), ev(0), &mut FailingWaiter, T).unwrap_err();
     assert_eq!(
-        err.to_string(),
+        error_report::chain(&err),
         "waiting for dma event 0 failed: irq device gone"
     );
 }

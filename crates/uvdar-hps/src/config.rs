@@ -16,7 +16,7 @@ use fpga_regs::Thresholds;
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
     /// The file could not be read.
-    #[error("cannot read {path}: {source}")]
+    #[error("cannot read {path}")]
     Read {
         /// The file.
         path: PathBuf,
@@ -643,7 +643,7 @@ impl TrackerConfig {
         // accumulator stands in for the file.
         let probe = vec![vec![true; self.accumulator_length]];
         ht4d::Config::new(params, probe)
-            .map_err(|e| c.invalid("tracker", &"parameters", e.to_string()))?;
+            .map_err(|e| c.invalid("tracker", &"parameters", crate::error::chain(&e)))?;
         Ok(())
     }
 }
@@ -773,25 +773,45 @@ mod tests {
     #[test]
     fn wrong_type_and_bad_thresholds_are_parse_errors() {
         let e = parse("[pipeline]\nring_slots = \"eight\"\n").unwrap_err();
-        assert!(matches!(e, ConfigError::Parse { line: 2, .. }), "{e}");
+        assert!(
+            matches!(e, ConfigError::Parse { line: 2, .. }),
+            "{e}",
+            e = crate::error::chain(&e)
+        );
         let e = parse("[thresholds]\nmarker = 100\ndiff = 120\nsun = 240\n").unwrap_err();
-        assert!(e.to_string().contains("diff threshold 120"), "{e}");
+        assert!(
+            crate::error::chain(&e).contains("diff threshold 120"),
+            "{e}",
+            e = crate::error::chain(&e)
+        );
     }
 
     #[test]
     fn invalid_values_name_the_key() {
         let e = parse("[recording]\ncompression = \"gzip\"\n").unwrap_err();
         assert_eq!(
-            e.to_string(),
+            crate::error::chain(&e),
             "test.toml: recording.compression = gzip: use lz4, zstd or none"
         );
         let e = parse("[tracker]\npitch_steps = 32\nyaw_steps = 16\n").unwrap_err();
-        assert!(e.to_string().contains("tracker.pitch_steps"), "{e}");
+        assert!(
+            crate::error::chain(&e).contains("tracker.pitch_steps"),
+            "{e}",
+            e = crate::error::chain(&e)
+        );
         let e = parse("[pipeline]\nring_slots = 1\n").unwrap_err();
-        assert!(e.to_string().contains("pipeline.ring_slots"), "{e}");
+        assert!(
+            crate::error::chain(&e).contains("pipeline.ring_slots"),
+            "{e}",
+            e = crate::error::chain(&e)
+        );
         for bad in [0, 33, 2001, i64::MAX.unsigned_abs()] {
             let e = parse(&format!("[device]\ndma_timeout_ms = {bad}\n")).unwrap_err();
-            assert!(e.to_string().contains("device.dma_timeout_ms"), "{e}");
+            assert!(
+                crate::error::chain(&e).contains("device.dma_timeout_ms"),
+                "{e}",
+                e = crate::error::chain(&e)
+            );
         }
         let c = parse("[device]\ndma_timeout_ms = 34\naccess = \"devmem\"\n").unwrap();
         assert_eq!(
@@ -834,7 +854,7 @@ mod tests {
         for &(section, key, lo, hi) in RANGES {
             for ok in [lo, hi] {
                 let text = format!("[{section}]\n{key} = {ok}\n");
-                parse(&text).unwrap_or_else(|e| panic!("{text}: {e}"));
+                parse(&text).unwrap_or_else(|e| panic!("{text}: {e}", e = crate::error::chain(&e)));
             }
             let mut bad = vec![hi + 1, 1_000_000_000_000];
             if lo > 0 {
@@ -862,7 +882,11 @@ mod tests {
         assert_eq!((c.thresholds.marker, c.thresholds.diff), (100, 60));
         assert_eq!(c.thresholds.sun, 240);
         let e = parse("[thresholds]\nmarker = 50\n").unwrap_err();
-        assert!(e.to_string().contains("diff threshold 60"), "{e}");
+        assert!(
+            crate::error::chain(&e).contains("diff threshold 60"),
+            "{e}",
+            e = crate::error::chain(&e)
+        );
     }
 
     #[test]
@@ -908,7 +932,8 @@ mod tests {
                             .unwrap_or_default();
                         format!("{s}: {inner}")
                     })
-                    .unwrap_or_default()
+                    .unwrap_or_default(),
+                e = crate::error::chain(&e)
             );
             assert!(chain.contains(what), "{text}: {chain}");
         }

@@ -78,4 +78,5 @@ impl CliError {
 /// Result of a subcommand.
 pub type CliResult = Result<(), CliError>;
 
+/// An error and its sources as one line (the one definition is in `error-report`).
 pub use error_report::chain;

@@ -70,7 +70,8 @@ fn sequences_for(config: &Config, twin_fallback: bool) -> Result<String, CliErro
         }
         Err(e) => Err(CliError::failure(format!(
             "cannot read the sequence file {}: {e} (set tracker.sequence_file)",
-            path.display()
+            path.display(),
+            e = crate::error::chain(&e)
         ))),
     }
 }
@@ -96,7 +97,7 @@ pub fn prepare(setup: Setup, target: Target) -> Result<Prepared, CliError> {
         #[cfg(feature = "twin")]
         Target::Twin { seed, fast } => {
             let env = crate::twin_env::TwinEnv::start(*seed, *fast, None)
-                .map_err(|e| CliError::failure(e.to_string()))?;
+                .map_err(|e| CliError::failure(crate::error::chain(&e)))?;
             let paths = DevicePaths::devroot(&env.devroot).with_settings(&setup.config.device);
             let seqs = env.sequences.clone();
             truth = Some(env.truth_fn());
@@ -139,7 +140,8 @@ fn open_camera(
         Ok(()) => tracing::info!(bus = %path.display(), address = c.address, "mt9v034 found"),
         Err(e) if c.required => {
             return Err(CliError::failure(format!(
-                "start-up refused: {e} (camera.required is set)"
+                "start-up refused: {e} (camera.required is set)",
+                e = crate::error::chain(&e)
             )))
         }
         Err(e) => tracing::warn!(error = %e, "camera control unavailable"),
@@ -150,7 +152,7 @@ fn open_camera(
 /// Load the configuration file, or the defaults when none is given.
 pub fn load_config(path: Option<&Path>) -> Result<Config, CliError> {
     match path {
-        Some(p) => Config::load(p).map_err(|e| CliError::bad_data(e.to_string())),
+        Some(p) => Config::load(p).map_err(|e| CliError::bad_data(crate::error::chain(&e))),
         None => Ok(Config::default()),
     }
 }

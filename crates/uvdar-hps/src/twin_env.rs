@@ -95,10 +95,10 @@ impl TwinEnv {
     pub fn start(seed: u64, fast: bool, devroot: Option<&Path>) -> Result<Self, TwinEnvError> {
         let sequences = crate::sequences::text();
         let seqs = Sequences::parse(&sequences, false).map_err(|e| TwinEnvError::Scene {
-            message: e.to_string(),
+            message: crate::error::chain(&e),
         })?;
         let scene = Scene::new(SceneConfig::new(seed, seqs)).map_err(|e| TwinEnvError::Scene {
-            message: e.to_string(),
+            message: crate::error::chain(&e),
         })?;
         let emitters = scene.truth(0).emitters.len();
         let (dir, root) = match devroot {
@@ -109,7 +109,7 @@ impl TwinEnv {
                     .prefix(PREFIX)
                     .tempdir()
                     .map_err(|e| TwinEnvError::Start {
-                        message: e.to_string(),
+                        message: crate::error::chain(&e),
                     })?;
                 // Who owns it, so that a later start can remove it if this process dies
                 // without cleaning up (SIGKILL, abort).
@@ -125,7 +125,7 @@ impl TwinEnv {
             cfg.clock = Clock::Stepped;
         }
         let handle = Twin::start(cfg).map_err(|e| TwinEnvError::Start {
-            message: e.to_string(),
+            message: crate::error::chain(&e),
         })?;
         Ok(Self {
             handle: Arc::new(handle),

@@ -1,8 +1,7 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
-//! FPGA design ID, bridges, interrupt self-injection and the camera's chip ID.
+//! FPGA design ID, bridges and interrupt self-injection.
 
 use std::fs;
-use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -14,9 +13,6 @@ use super::{Check, Paths, Platform, Status};
 
 /// GICD_ISPENDRn: writing 1 to bit n%32 of register n/32 makes interrupt n pending.
 const GICD_ISPENDR: usize = 0x200;
-/// The MT9V034's chip version register and the value it reads.
-const CHIP_VERSION_REG: u8 = 0x00;
-const MT9V034_CHIP_ID: u16 = 0x1324;
 
 pub(super) fn bridges(p: Platform, paths: &Paths) -> Check {
     if !p.has_fpga() {
@@ -27,7 +23,7 @@ pub(super) fn bridges(p: Platform, paths: &Paths) -> Check {
         match check_bridge(&paths.bridges, name) {
             Ok(true) => seen.push(format!("{name} enabled")),
             Ok(false) => seen.push(format!("{name} not listed (no bridge driver)")),
-            Err(e) => return Check::new("bridges", Status::Fail, e.to_string()),
+            Err(e) => return Check::new("bridges", Status::Fail, error_report::chain(&e)),
         }
     }
     Check::new("bridges", Status::Pass, seen.join(", "))
@@ -46,8 +42,8 @@ pub(super) fn design_id(p: Platform, paths: &Paths, bridges_ok: bool) -> Check {
         );
     }
     let r = MmioRegion::open(&paths.mem, map::REGS_PHYS, regmap::REGS_SIZE)
-        .map_err(|e| e.to_string())
-        .and_then(|bus| Fpga::probe(bus).map_err(|e| e.to_string()))
+        .map_err(|e| error_report::chain(&e))
+        .and_then(|bus| Fpga::probe(bus).map_err(|e| error_report::chain(&e)))
         .map(|(_, v)| format!("design {:#010x}, version {v:?}", regmap::DESIGN_ID));
     Check::from_result(NAME, r)
 }
@@ -56,10 +52,10 @@ pub(super) fn design_id(p: Platform, paths: &Paths, bridges_ok: bool) -> Check {
 pub(super) fn dt_lines(dt: &Path) -> Result<Vec<(String, u32)>, String> {
     let node = find_node(dt, b"uvdar,uvdar-irq")
         .ok_or_else(|| format!("no uvdar,uvdar-irq node under {}", dt.display()))?;
-    let cells =
-        fs::read(node.join("interrupts")).map_err(|e| format!("{}: {e}", node.display()))?;
-    let names =
-        fs::read(node.join("interrupt-names")).map_err(|e| format!("{}: {e}", node.display()))?;
+    let cells = fs::read(node.join("interrupts"))
+        .map_err(|e| format!("{}: {e}", node.display(), e = error_report::chain(&e)))?;
+    let names = fs::read(node.join("interrupt-names"))
+        .map_err(|e| format!("{}: {e}", node.display(), e = error_report::chain(&e)))?;
     let names: Vec<String> = names
         .split(|&b| b == 0)
         .filter(|s| !s.is_empty())
@@ -105,14 +101,20 @@ pub(super) fn interrupts(p: Platform, paths: &Paths) -> Vec<Check> {
     };
     let mut dev = match IrqDevice::open(&paths.irq) {
         Ok(d) => d,
-        Err(e) => return fail(format!("{}: {e}", paths.irq.display())),
+        Err(e) => {
+            return fail(format!(
+                "{}: {e}",
+                paths.irq.display(),
+                e = error_report::chain(&e)
+            ))
+        }
     };
     let gicd = match MmioRegion::open(&paths.mem, p.gicd(), 0x1000) {
         Ok(g) => g,
-        Err(e) => return fail(format!("gic distributor: {e}")),
+        Err(e) => return fail(format!("gic distributor: {e}", e = error_report::chain(&e))),
     };
     if let Err(e) = dev.rearm_masked() {
-        return fail(format!("re-arm: {e}"));
+        return fail(format!("re-arm: {e}", e = error_report::chain(&e)));
     }
     lines
         .iter()
@@ -129,24 +131,28 @@ fn inject(
     name: &str,
     intid: u32,
 ) -> Result<String, String> {
-    let line = dev.line(name).map_err(|e| e.to_string())?.index;
+    let line = dev.line(name).map_err(|e| error_report::chain(&e))?.index;
     // Drop records queued before (a DMA completion, an earlier injection).
     while dev
         .next_event(Some(Duration::ZERO))
-        .map_err(|e| e.to_string())?
+        .map_err(|e| error_report::chain(&e))?
         .is_some()
     {}
     let reg = GICD_ISPENDR + 4 * (intid as usize / 32);
     let t = Instant::now();
     gicd.write32(reg, 1 << (intid % 32))
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| error_report::chain(&e))?;
     let deadline = t + Duration::from_millis(500);
     loop {
         let left = deadline.saturating_duration_since(Instant::now());
-        match dev.next_event(Some(left)).map_err(|e| e.to_string())? {
+        match dev
+            .next_event(Some(left))
+            .map_err(|e| error_report::chain(&e))?
+        {
             Some(ev) if ev.line == line => {
                 if ev.masked {
-                    dev.enable(line).map_err(|e| format!("re-arm: {e}"))?;
+                    dev.enable(line)
+                        .map_err(|e| format!("re-arm: {e}", e = error_report::chain(&e)))?;
                 }
                 return Ok(format!(
                     "INTID {intid} injected, record seqno {} after {} us",
@@ -158,38 +164,6 @@ fn inject(
             None => return Err(format!("INTID {intid} injected, no record within 500 ms")),
         }
     }
-}
-
-pub(super) fn camera(p: Platform, paths: &Paths) -> Check {
-    const NAME: &str = "camera-i2c-id";
-    if !p.has_fpga() {
-        return Check::new(NAME, Status::Skip, "no camera in QEMU");
-    }
-    let r = (|| {
-        let mut f = fs::OpenOptions::new()
-            .read(true)
-            .write(true)
-            .open(&paths.i2c)
-            .map_err(|e| format!("{}: {e}", paths.i2c.display()))?;
-        crate::sys::i2c_set_slave(&f, paths.i2c_addr).map_err(|e| format!("I2C_SLAVE: {e}"))?;
-        f.write_all(&[CHIP_VERSION_REG])
-            .map_err(|e| format!("write register address: {e}"))?;
-        let mut b = [0u8; 2];
-        f.read_exact(&mut b)
-            .map_err(|e| format!("read chip version: {e}"))?;
-        let id = u16::from_be_bytes(b);
-        if id == MT9V034_CHIP_ID {
-            Ok(format!(
-                "chip id {id:#06x} (mt9v034) at {:#04x}",
-                paths.i2c_addr
-            ))
-        } else {
-            Err(format!(
-                "chip id {id:#06x}, expected {MT9V034_CHIP_ID:#06x}"
-            ))
-        }
-    })();
-    Check::from_result(NAME, r)
 }
 
 #[cfg(test)]

@@ -12,7 +12,7 @@ use fpga_regs::{Caching, MmioRegion};
 use uvdar_irq::IrqDevice;
 
 use super::{fnv1a, Check, Paths, Platform, Status};
-use crate::case::Fill;
+use crate::fill::Fill;
 
 /// Bytes the loopback copies.
 const LOOP_LEN: usize = 64 << 10;
@@ -20,7 +20,8 @@ const LOOP_LEN: usize = 64 << 10;
 const SYNC_LEN: usize = 4096;
 
 fn read_number(path: &Path) -> Result<u64, String> {
-    let t = fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let t = fs::read_to_string(path)
+        .map_err(|e| format!("{}: {e}", path.display(), e = error_report::chain(&e)))?;
     let t = t.trim();
     let v = match t.strip_prefix("0x") {
         Some(h) => u64::from_str_radix(h, 16),
@@ -98,40 +99,42 @@ fn run_loopback(
     }
     let phys32 =
         u32::try_from(*phys).map_err(|_| format!("{what} at {phys:#x} is beyond 4 GiB"))?;
-    let mem = MmioRegion::open(file, *phys, need).map_err(|e| e.to_string())?;
-    let regs = MmioRegion::open(regs_file, dmac, regs::FRAME_LEN).map_err(|e| e.to_string())?;
-    let drv = Driver::probe(&regs).map_err(|e| e.to_string())?;
+    let mem = MmioRegion::open(file, *phys, need).map_err(|e| error_report::chain(&e))?;
+    let regs =
+        MmioRegion::open(regs_file, dmac, regs::FRAME_LEN).map_err(|e| error_report::chain(&e))?;
+    let drv = Driver::probe(&regs).map_err(|e| error_report::chain(&e))?;
     let (src, dst, prog) = (
         phys32,
         phys32 + LOOP_LEN as u32,
         phys32 + 2 * LOOP_LEN as u32,
     );
     let (ch, ev) = (
-        Channel::new(7).map_err(|e| e.to_string())?,
-        Event::new(7).map_err(|e| e.to_string())?,
+        Channel::new(7).map_err(|e| error_report::chain(&e))?,
+        Event::new(7).map_err(|e| error_report::chain(&e))?,
     );
     let opts = CopyOptions {
         event: Some(ev),
         ..CopyOptions::default()
     };
-    let mut code = gen::copy(src, dst, LOOP_LEN as u32, &opts).map_err(|e| e.to_string())?;
+    let mut code =
+        gen::copy(src, dst, LOOP_LEN as u32, &opts).map_err(|e| error_report::chain(&e))?;
     code.resize(code.len().next_multiple_of(4), 0);
     if code.len() > 4096 {
         return Err(format!("loopback program of {} bytes", code.len()));
     }
     let pattern = Fill::Random(0x5e1f_7e57).bytes(LOOP_LEN);
-    let io = |e: fpga_regs::BusError| e.to_string();
+    let io = |e: fpga_regs::BusError| error_report::chain(&e);
     mem.write_bytes(0, &pattern).map_err(io)?;
     mem.write_bytes(LOOP_LEN, &vec![0; LOOP_LEN]).map_err(io)?;
     mem.write_bytes(2 * LOOP_LEN, &code).map_err(io)?;
-    drv.recover(ch).map_err(|e| e.to_string())?;
+    drv.recover(ch).map_err(|e| error_report::chain(&e))?;
     let t = Instant::now();
-    crate::sys::start(&drv, ch, prog, Some(ev)).map_err(|e| e.to_string())?;
+    crate::sys::start(&drv, ch, prog, Some(ev)).map_err(|e| error_report::chain(&e))?;
     let done = drv.wait_polling(ch, ev, Duration::from_micros(100), Duration::from_secs(2));
     let us = t.elapsed().as_micros();
     if let Err(e) = done {
         let _ = drv.recover(ch);
-        return Err(e.to_string());
+        return Err(error_report::chain(&e));
     }
     let mut back = vec![0; LOOP_LEN];
     mem.read_bytes(LOOP_LEN, &mut back).map_err(io)?;
@@ -168,14 +171,16 @@ fn sync_round_trip(paths: &Paths) -> Result<String, String> {
     let a = &paths.udmabuf_attrs;
     let phys = read_number(&a.join("phys_addr"))?;
     let cached = MmioRegion::open_with(&paths.udmabuf_dev, 0, SYNC_LEN, Caching::Cached)
-        .map_err(|e| e.to_string())?;
-    let raw = MmioRegion::open(&paths.mem, phys, SYNC_LEN).map_err(|e| e.to_string())?;
-    let set = |name: &str, v: &str| fs::write(a.join(name), v).map_err(|e| format!("{name}: {e}"));
+        .map_err(|e| error_report::chain(&e))?;
+    let raw = MmioRegion::open(&paths.mem, phys, SYNC_LEN).map_err(|e| error_report::chain(&e))?;
+    let set = |name: &str, v: &str| {
+        fs::write(a.join(name), v).map_err(|e| format!("{name}: {e}", e = error_report::chain(&e)))
+    };
     let owner = || read_number(&a.join("sync_owner"));
     set("sync_offset", "0")?;
     set("sync_size", &SYNC_LEN.to_string())?;
     set("sync_direction", "0")?;
-    let io = |e: fpga_regs::BusError| e.to_string();
+    let io = |e: fpga_regs::BusError| error_report::chain(&e);
     let one = Fill::Random(0x0dd).bytes(SYNC_LEN);
     cached.write_bytes(0, &one).map_err(io)?;
     set("sync_for_device", "1")?;

@@ -1,11 +1,12 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! Bring-up self-test of the HPS side, for `uvdar-hps selftest`: the FPGA design ID, the
 //! bridges, every interrupt line by self-injection through the GIC distributor's set-pending
-//! register, a DMA-330 DDR→DDR loopback with a checksum, a u-dma-buf sync round trip and the
-//! camera's I²C chip ID. Checks that cannot apply on a platform are skipped with a reason.
+//! register, a DMA-330 DDR→DDR loopback with a checksum and a u-dma-buf sync round trip. The
+//! camera's I²C chip ID is checked by `uvdar-hps selftest` itself, with the daemon's camera
+//! driver. Checks that cannot apply on a platform are skipped with a reason.
 //!
-//! It lives here, next to the DMA proof, because the loopback and the I²C ioctl need `unsafe`
-//! (`uvdar-hps` forbids it) and both share the hardware plumbing of [`crate::hw`].
+//! It lives here, next to the DMA proof, because the loopback starts the DMAC on raw physical
+//! addresses (`unsafe`, confined to [`crate::sys`]) and shares the proof's hardware plumbing.
 //!
 //! Run it with the daemon stopped: it injects interrupts the daemon would take for real and
 //! uses DMA channel 7 / event 7.
@@ -68,7 +69,7 @@ pub struct Paths {
     pub udmabuf_attrs: PathBuf,
     /// The u-dma-buf char device.
     pub udmabuf_dev: PathBuf,
-    /// The camera's I²C bus.
+    /// The camera's I²C bus (for the camera check of `uvdar-hps selftest`).
     pub i2c: PathBuf,
     /// The camera's 7-bit I²C address (MT9V034 with its address pins low: 0x48).
     pub i2c_addr: u16,
@@ -118,7 +119,8 @@ impl Status {
 /// One check's name, status and what it saw (or why it was skipped).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Check {
-    /// `fpga-design-id`, `bridges`, `irq-<line>`, `dma-loopback`, `udmabuf-sync`, `camera-i2c-id`.
+    /// `fpga-design-id`, `bridges`, `irq-<line>`, `dma-loopback`, `udmabuf-sync` (and, from
+    /// `uvdar-hps selftest`, `camera-i2c-id`).
     pub name: String,
     /// The status.
     pub status: Status,
@@ -127,7 +129,8 @@ pub struct Check {
 }
 
 impl Check {
-    fn new(name: impl Into<String>, status: Status, detail: impl Into<String>) -> Self {
+    /// A check with its status and detail.
+    pub fn new(name: impl Into<String>, status: Status, detail: impl Into<String>) -> Self {
         Check {
             name: name.into(),
             status,
@@ -135,7 +138,7 @@ impl Check {
         }
     }
     /// A pass or a fail from a result.
-    fn from_result(name: impl Into<String>, r: Result<String, String>) -> Self {
+    pub fn from_result(name: impl Into<String>, r: Result<String, String>) -> Self {
         match r {
             Ok(d) => Check::new(name, Status::Pass, d),
             Err(d) => Check::new(name, Status::Fail, d),
@@ -157,7 +160,6 @@ pub fn run_all(platform: Platform, paths: &Paths) -> Vec<Check> {
     out.extend(checks::interrupts(platform, paths));
     out.push(dma::loopback(platform, paths));
     out.push(dma::udmabuf_sync(platform, paths));
-    out.push(checks::camera(platform, paths));
     out
 }
 

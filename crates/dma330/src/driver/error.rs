@@ -11,7 +11,7 @@ use crate::regs::{fault, ThreadState};
 #[derive(Debug, thiserror::Error)]
 pub enum DmaError {
     /// A register access failed.
-    #[error("dma330 register access failed: {source}")]
+    #[error("dma330 register access failed")]
     Bus {
         /// The bus error.
         #[from]
@@ -86,7 +86,7 @@ pub enum DmaError {
         pc: u32,
     },
     /// The event source failed.
-    #[error("waiting for dma event {event} failed: {source}")]
+    #[error("waiting for dma event {event} failed")]
     Wait {
         /// The event.
         event: u16,

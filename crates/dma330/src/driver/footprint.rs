@@ -200,7 +200,8 @@ mod tests {
         let e = verify_program(&code, 0x3100_0000, &Config::cyclone_v(), BRAM, slot).unwrap_err();
         assert!(
             matches!(e, ProgramError::OutOfRange { kind: "writes", .. }),
-            "{e}"
+            "{e}",
+            e = error_report::chain(&e)
         );
         let code = frame_copy(0xBFFF_0000, 0x3000_0000, &CopyOptions::default()).unwrap();
         let e = verify_program(&code, 0x3100_0000, &Config::cyclone_v(), BRAM, slot).unwrap_err();
@@ -213,7 +214,8 @@ mod tests {
                     ..
                 }
             ),
-            "{e}"
+            "{e}",
+            e = error_report::chain(&e)
         );
     }
 }

@@ -73,7 +73,7 @@ pub enum TextError {
         distance: i64,
     },
     /// An instruction without an encoding.
-    #[error("line {line}: {source}")]
+    #[error("line {line}")]
     Isa {
         /// Line number.
         line: usize,

@@ -141,6 +141,10 @@ mod tests {
         let e = bus
             .transfer(0x48, &mut [I2cMsg::Write(&[0]), I2cMsg::Read(&mut b)])
             .unwrap_err();
-        assert!(matches!(e, I2cError::Transfer { addr: 0x48, .. }), "{e}");
+        assert!(
+            matches!(e, I2cError::Transfer { addr: 0x48, .. }),
+            "{e}",
+            e = crate::error::chain(&e)
+        );
     }
 }

@@ -32,7 +32,7 @@ pub trait I2cBus: Send + std::fmt::Debug {
 #[derive(Debug, thiserror::Error)]
 pub enum I2cError {
     /// The bus device could not be opened.
-    #[error("cannot open i2c bus {path}: {source}")]
+    #[error("cannot open i2c bus {path}")]
     Open {
         /// The device or socket.
         path: PathBuf,
@@ -41,7 +41,7 @@ pub enum I2cError {
         source: std::io::Error,
     },
     /// The transfer failed (no acknowledge, bus error, timeout).
-    #[error("i2c transfer to address {addr:#04x} on {path} failed: {source}")]
+    #[error("i2c transfer to address {addr:#04x} on {path} failed")]
     Transfer {
         /// The bus.
         path: PathBuf,
@@ -115,7 +115,11 @@ mod tests {
     #[test]
     fn missing_bus_is_an_open_error() {
         let e = open_bus(Path::new("/nonexistent/i2c-9")).unwrap_err();
-        assert!(matches!(e, I2cError::Open { .. }), "{e}");
-        assert!(e.to_string().contains("/nonexistent/i2c-9"));
+        assert!(
+            matches!(e, I2cError::Open { .. }),
+            "{e}",
+            e = crate::error::chain(&e)
+        );
+        assert!(crate::error::chain(&e).contains("/nonexistent/i2c-9"));
     }
 }

@@ -292,7 +292,7 @@ mod tests {
         for bad in [0, -1, 32766, 70000] {
             let e = check_exposure(bad).unwrap_err();
             assert_eq!(
-                e.to_string(),
+                crate::error::chain(&e),
                 format!("exposure {bad} rows is outside 1-32765")
             );
         }
@@ -324,7 +324,7 @@ mod tests {
         assert!(bus.log.lock().unwrap().is_empty());
         let e = s.check_chip().unwrap_err();
         assert_eq!(
-            e.to_string(),
+            crate::error::chain(&e),
             "camera chip version 0x1313 is not the mt9v034's 0x1324"
         );
     }

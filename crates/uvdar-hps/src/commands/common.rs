@@ -67,20 +67,22 @@ impl ControlArgs {
 /// Map a client error to the documented exit codes.
 pub fn map_error(e: ClientError) -> CliError {
     match &e {
-        ClientError::Connect { .. } | ClientError::NoReply => CliError::unavailable(e.to_string()),
-        ClientError::Io { .. } => CliError::unavailable(e.to_string()),
-        ClientError::BadReply { .. } => CliError::failure(e.to_string()),
+        ClientError::Connect { .. } | ClientError::NoReply => {
+            CliError::unavailable(crate::error::chain(&e))
+        }
+        ClientError::Io { .. } => CliError::unavailable(crate::error::chain(&e)),
+        ClientError::BadReply { .. } => CliError::failure(crate::error::chain(&e)),
         ClientError::Daemon(d) => match d.code {
             ErrorCode::InvalidArgument | ErrorCode::UnknownCommand => {
-                CliError::usage(e.to_string())
+                CliError::usage(crate::error::chain(&e))
             }
             ErrorCode::BadRequest | ErrorCode::TooLarge | ErrorCode::UnsupportedVersion => {
-                CliError::failure(e.to_string())
+                CliError::failure(crate::error::chain(&e))
             }
             ErrorCode::Unavailable | ErrorCode::Failed | ErrorCode::PermissionDenied => {
-                CliError::failure(e.to_string())
+                CliError::failure(crate::error::chain(&e))
             }
-            ErrorCode::BadData => CliError::bad_data(e.to_string()),
+            ErrorCode::BadData => CliError::bad_data(crate::error::chain(&e)),
         },
     }
 }
@@ -101,7 +103,10 @@ pub fn write_out(text: &str) -> Result<(), CliError> {
     match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
         Ok(()) => Ok(()),
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(CliError::failure(CLOSED)),
-        Err(e) => Err(CliError::failure(format!("cannot write to stdout: {e}"))),
+        Err(e) => Err(CliError::failure(format!(
+            "cannot write to stdout: {e}",
+            e = crate::error::chain(&e)
+        ))),
     }
 }
 

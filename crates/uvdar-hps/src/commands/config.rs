@@ -33,7 +33,7 @@ pub fn run(args: ConfigArgs) -> CliResult {
                 Ok(())
             }
             Err(e @ crate::config::ConfigError::Read { .. }) => {
-                Err(CliError::failure(e.to_string()))
+                Err(CliError::failure(crate::error::chain(&e)))
             }
             Err(e) => Err(CliError::bad_data(crate::error::chain(&e))),
         },

@@ -49,12 +49,22 @@ pub fn run(args: DemoArgs) -> CliResult {
         )));
     }
     let frames = (args.seconds * 60.0).round() as u32;
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| CliError::failure(format!("cannot create {}: {e}", args.out.display())))?;
+    std::fs::create_dir_all(&args.out).map_err(|e| {
+        CliError::failure(format!(
+            "cannot create {}: {e}",
+            args.out.display(),
+            e = crate::error::chain(&e)
+        ))
+    })?;
     let sock_dir = tempfile::Builder::new()
         .prefix("uvdar-demo-")
         .tempdir()
-        .map_err(|e| CliError::failure(format!("cannot create a socket directory: {e}")))?;
+        .map_err(|e| {
+            CliError::failure(format!(
+                "cannot create a socket directory: {e}",
+                e = crate::error::chain(&e)
+            ))
+        })?;
     let socket = sock_dir.path().join("control.sock");
     let mut config = Config::default();
     config.recording.autostart = true;
@@ -80,7 +90,12 @@ pub fn run(args: DemoArgs) -> CliResult {
     let daemon = std::thread::Builder::new()
         .name("daemon".into())
         .spawn(move || prepared.daemon.run())
-        .map_err(|e| CliError::failure(format!("cannot start the daemon thread: {e}")))?;
+        .map_err(|e| {
+            CliError::failure(format!(
+                "cannot start the daemon thread: {e}",
+                e = crate::error::chain(&e)
+            ))
+        })?;
 
     let started = Instant::now();
     let mut score = Score::default();
@@ -98,7 +113,7 @@ pub fn run(args: DemoArgs) -> CliResult {
     while seen < frames && failure.is_none() {
         if args.fast {
             if let Err(e) = twin.handle.step(1) {
-                failure = Some(format!("twin stopped: {e}"));
+                failure = Some(format!("twin stopped: {e}", e = crate::error::chain(&e)));
                 break;
             }
         }

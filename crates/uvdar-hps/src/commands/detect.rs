@@ -85,7 +85,7 @@ fn load_config(path: &Path) -> Result<(DetectorConfig, Option<PathBuf>), DetectC
     let bytes = read_regular(path, CONFIG_MAX_BYTES)?;
     let raw: RawConfig = serde_json::from_slice(&bytes).map_err(|e| DetectCmdError::Config {
         path: path.into(),
-        reason: e.to_string(),
+        reason: crate::error::chain(&e),
     })?;
     let t = raw
         .threshold
@@ -145,9 +145,10 @@ pub fn run(args: DetectArgs) -> CliResult {
     let mut stdout = io::stdout().lock();
     match writeln!(stdout, "{}", to_json(&detections)).and_then(|()| stdout.flush()) {
         // A closed pipe (`| head`) is not a failure of the command.
-        Err(e) if e.kind() != io::ErrorKind::BrokenPipe => {
-            Err(CliError::failure(format!("cannot write to stdout: {e}")))
-        }
+        Err(e) if e.kind() != io::ErrorKind::BrokenPipe => Err(CliError::failure(format!(
+            "cannot write to stdout: {e}",
+            e = crate::error::chain(&e)
+        ))),
         _ => Ok(()),
     }
 }
@@ -174,7 +175,10 @@ mod tests {
     fn threshold_range_and_exit_codes() {
         assert_eq!(threshold("threshold", 255).unwrap(), 255);
         let e = threshold("threshold_sun", 256).unwrap_err();
-        assert_eq!(e.to_string(), "threshold_sun = 256 is outside 0..=255");
+        assert_eq!(
+            crate::error::chain(&e),
+            "threshold_sun = 256 is outside 0..=255"
+        );
         assert_eq!(CliError::from(e).exit, crate::error::Exit::BadData);
         let e = detect_file(Path::new("/nonexistent/frame.png"), None).unwrap_err();
         let cli = CliError::from(e);

@@ -66,7 +66,12 @@ fn parse_u32(s: &str) -> Result<u32, String> {
         Some(hex) => u32::from_str_radix(hex, 16),
         None => s.parse(),
     };
-    r.map_err(|e| format!("{s:?} is not a 32-bit number: {e}"))
+    r.map_err(|e| {
+        format!(
+            "{s:?} is not a 32-bit number: {e}",
+            e = crate::error::chain(&e)
+        )
+    })
 }
 
 /// Decode hex digits (whitespace ignored) into bytes.
@@ -90,7 +95,13 @@ fn parse_hex(s: &str) -> Result<Vec<u8>, CliError> {
 }
 
 fn read(path: &Path) -> Result<Vec<u8>, CliError> {
-    std::fs::read(path).map_err(|e| CliError::failure(format!("{}: {e}", path.display())))
+    std::fs::read(path).map_err(|e| {
+        CliError::failure(format!(
+            "{}: {e}",
+            path.display(),
+            e = crate::error::chain(&e)
+        ))
+    })
 }
 
 /// Run the subcommand.
@@ -99,11 +110,21 @@ pub fn run(args: DmaArgs) -> CliResult {
         DmaCommand::Asm { file, output } => {
             let src = String::from_utf8(read(&file)?)
                 .map_err(|_| CliError::bad_data(format!("{}: not utf-8 text", file.display())))?;
-            let code = text::assemble(&src)
-                .map_err(|e| CliError::bad_data(format!("{}: {e}", file.display())))?;
+            let code = text::assemble(&src).map_err(|e| {
+                CliError::bad_data(format!(
+                    "{}: {e}",
+                    file.display(),
+                    e = crate::error::chain(&e)
+                ))
+            })?;
             if let Some(out) = output {
-                std::fs::write(&out, &code)
-                    .map_err(|e| CliError::failure(format!("{}: {e}", out.display())))?;
+                std::fs::write(&out, &code).map_err(|e| {
+                    CliError::failure(format!(
+                        "{}: {e}",
+                        out.display(),
+                        e = crate::error::chain(&e)
+                    ))
+                })?;
             }
             let hex: String = code.iter().map(|b| format!("{b:02x}")).collect();
             println!("{hex}");
@@ -115,8 +136,9 @@ pub fn run(args: DmaArgs) -> CliResult {
                 (Some(f), None) => (read(&f)?, f.display().to_string()),
                 (None, None) => return Err(CliError::usage("give a file or --hex")),
             };
-            let text = disasm::disassemble(&bytes)
-                .map_err(|e| CliError::bad_data(format!("{name}: {e}")))?;
+            let text = disasm::disassemble(&bytes).map_err(|e| {
+                CliError::bad_data(format!("{name}: {e}", e = crate::error::chain(&e)))
+            })?;
             print!("{text}");
             Ok(())
         }
@@ -126,18 +148,25 @@ pub fn run(args: DmaArgs) -> CliResult {
             len,
             event,
         } => {
-            let event = event
-                .map(Event::new)
-                .transpose()
-                .map_err(|e| CliError::usage(format!("--event: {e}")))?;
+            let event = event.map(Event::new).transpose().map_err(|e| {
+                CliError::usage(format!("--event: {e}", e = crate::error::chain(&e)))
+            })?;
             let opts = CopyOptions {
                 event,
                 ..CopyOptions::default()
             };
-            let code = gen::copy(src, dst, len, &opts)
-                .map_err(|e| CliError::usage(format!("cannot generate the copy: {e}")))?;
-            let text = disasm::disassemble(&code)
-                .map_err(|e| CliError::failure(format!("generated program: {e}")))?;
+            let code = gen::copy(src, dst, len, &opts).map_err(|e| {
+                CliError::usage(format!(
+                    "cannot generate the copy: {e}",
+                    e = crate::error::chain(&e)
+                ))
+            })?;
+            let text = disasm::disassemble(&code).map_err(|e| {
+                CliError::failure(format!(
+                    "generated program: {e}",
+                    e = crate::error::chain(&e)
+                ))
+            })?;
             print!("{text}");
             Ok(())
         }

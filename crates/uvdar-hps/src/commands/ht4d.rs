@@ -165,20 +165,35 @@ struct Inputs {
 }
 
 fn read(path: &Path) -> Result<String, CliError> {
-    std::fs::read_to_string(path)
-        .map_err(|e| CliError::failure(format!("{}: cannot read: {e}", path.display())))
+    std::fs::read_to_string(path).map_err(|e| {
+        CliError::failure(format!(
+            "{}: cannot read: {e}",
+            path.display(),
+            e = crate::error::chain(&e)
+        ))
+    })
 }
 
 fn load(a: &InputArgs) -> Result<Inputs, CliError> {
     let cfg_name = a.config.display();
-    let raw: RawConfig = serde_json::from_str(&read(&a.config)?)
-        .map_err(|e| CliError::bad_data(format!("{cfg_name}:{}: {e}", e.line())))?;
+    let raw: RawConfig = serde_json::from_str(&read(&a.config)?).map_err(|e| {
+        CliError::bad_data(format!(
+            "{cfg_name}:{}: {e}",
+            e.line(),
+            e = crate::error::chain(&e)
+        ))
+    })?;
     let format = SequenceFormat {
         manchester: raw.manchester_code,
         strict: false,
     };
-    let sequences = parse_sequences(&read(&a.sequences)?, format)
-        .map_err(|e| CliError::bad_data(format!("{}: {e}", a.sequences.display())))?;
+    let sequences = parse_sequences(&read(&a.sequences)?, format).map_err(|e| {
+        CliError::bad_data(format!(
+            "{}: {e}",
+            a.sequences.display(),
+            e = crate::error::chain(&e)
+        ))
+    })?;
     let params = Params {
         accumulator_length: raw.accumulator_length,
         pitch_steps: raw.pitch_steps,
@@ -192,7 +207,7 @@ fn load(a: &InputArgs) -> Result<Inputs, CliError> {
         constructor_framerate: raw.constructor_framerate,
     };
     let config = Config::new(params, sequences)
-        .map_err(|e| CliError::bad_data(format!("{cfg_name}: {e}")))?;
+        .map_err(|e| CliError::bad_data(format!("{cfg_name}: {e}", e = crate::error::chain(&e))))?;
     let text = read(&a.stream)?;
     let limit = a.frames.unwrap_or(usize::MAX);
     let frames: Vec<Frame> = text
@@ -216,7 +231,7 @@ fn bad_line(path: &Path, line: usize, msg: &str) -> CliError {
 }
 
 fn parse_frame(line: &str) -> Result<Frame, String> {
-    let raw: RawFrame = serde_json::from_str(line).map_err(|e| e.to_string())?;
+    let raw: RawFrame = serde_json::from_str(line).map_err(|e| crate::error::chain(&e))?;
     let ns = seconds_to_ns(raw.t).ok_or_else(|| format!("time {} is out of range", raw.t))?;
     let points = raw
         .points
@@ -285,7 +300,7 @@ fn feed<E: Engine>(
     engine.insert_empty_frames(gaps);
     engine
         .insert_frame(&f.points)
-        .map_err(|e| bad_line(&inputs.stream, k + 1, &e.to_string()))?;
+        .map_err(|e| bad_line(&inputs.stream, k + 1, &crate::error::chain(&e)))?;
     Ok(gaps)
 }
 
@@ -323,7 +338,10 @@ fn quiet_pipe(e: std::io::Error) -> CliResult {
     if e.kind() == std::io::ErrorKind::BrokenPipe {
         Ok(())
     } else {
-        Err(CliError::failure(format!("stdout: {e}")))
+        Err(CliError::failure(format!(
+            "stdout: {e}",
+            e = crate::error::chain(&e)
+        )))
     }
 }
 

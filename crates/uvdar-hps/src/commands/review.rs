@@ -84,7 +84,7 @@ pub enum ReviewCommand {
 
 fn read_error(e: ReadError) -> CliError {
     match e {
-        ReadError::Io { .. } => CliError::failure(e.to_string()),
+        ReadError::Io { .. } => CliError::failure(crate::error::chain(&e)),
         other => CliError::bad_data(other.to_string()),
     }
 }
@@ -94,9 +94,13 @@ fn open(path: &Path) -> Result<Recording, CliError> {
 }
 
 fn create(path: &Path) -> Result<BufWriter<File>, CliError> {
-    File::create(path)
-        .map(BufWriter::new)
-        .map_err(|e| CliError::failure(format!("cannot create {}: {e}", path.display())))
+    File::create(path).map(BufWriter::new).map_err(|e| {
+        CliError::failure(format!(
+            "cannot create {}: {e}",
+            path.display(),
+            e = crate::error::chain(&e)
+        ))
+    })
 }
 
 fn count_images(rec: &Recording) -> Result<u64, CliError> {
@@ -142,8 +146,12 @@ pub fn run(args: ReviewArgs) -> CliResult {
 fn info(file: &Path, json: bool) -> CliResult {
     let info = Info::of(&open(file)?).map_err(read_error)?;
     if json {
-        let text = serde_json::to_string_pretty(&info)
-            .map_err(|e| CliError::failure(format!("cannot encode json: {e}")))?;
+        let text = serde_json::to_string_pretty(&info).map_err(|e| {
+            CliError::failure(format!(
+                "cannot encode json: {e}",
+                e = crate::error::chain(&e)
+            ))
+        })?;
         println!("{text}");
     } else {
         print!("{}", info.to_text(&file.display().to_string()));
@@ -154,8 +162,13 @@ fn info(file: &Path, json: bool) -> CliResult {
 fn export(file: &Path, dir: &Path, every: u64) -> CliResult {
     let rec = open(file)?;
     let total = count_images(&rec)?;
-    std::fs::create_dir_all(dir)
-        .map_err(|e| CliError::failure(format!("cannot create {}: {e}", dir.display())))?;
+    std::fs::create_dir_all(dir).map_err(|e| {
+        CliError::failure(format!(
+            "cannot create {}: {e}",
+            dir.display(),
+            e = crate::error::chain(&e)
+        ))
+    })?;
     let pb = bar(total.div_ceil(every));
     let (mut seen, mut written) = (0u64, 0u64);
     let mut failure: Option<CliError> = None;
@@ -174,14 +187,21 @@ fn export(file: &Path, dir: &Path, every: u64) -> CliResult {
                 if let Err(e) = img.save(&path) {
                     failure = Some(CliError::failure(format!(
                         "cannot write {}: {e}",
-                        path.display()
+                        path.display(),
+                        e = crate::error::chain(&e)
                     )));
                 }
                 written += 1;
                 pb.inc(1);
             }
             Ok(None) => {}
-            Err(e) => failure = Some(CliError::bad_data(format!("{}: {e}", file.display()))),
+            Err(e) => {
+                failure = Some(CliError::bad_data(format!(
+                    "{}: {e}",
+                    file.display(),
+                    e = crate::error::chain(&e)
+                )))
+            }
         }
         Ok(())
     })
@@ -225,7 +245,13 @@ fn contact_sheet(file: &Path, out: &Path, count: u32, columns: u32) -> CliResult
             match annotate(&frame) {
                 Ok(Some(img)) => thumbs.push(half(&img)),
                 Ok(None) => {}
-                Err(e) => failure = Some(CliError::bad_data(format!("{}: {e}", file.display()))),
+                Err(e) => {
+                    failure = Some(CliError::bad_data(format!(
+                        "{}: {e}",
+                        file.display(),
+                        e = crate::error::chain(&e)
+                    )))
+                }
             }
         }
         index += 1;
@@ -243,8 +269,13 @@ fn contact_sheet(file: &Path, out: &Path, count: u32, columns: u32) -> CliResult
             file.display()
         )));
     };
-    img.save(out)
-        .map_err(|e| CliError::failure(format!("cannot write {}: {e}", out.display())))?;
+    img.save(out).map_err(|e| {
+        CliError::failure(format!(
+            "cannot write {}: {e}",
+            out.display(),
+            e = crate::error::chain(&e)
+        ))
+    })?;
     println!(
         "sheet of {} frames written to {}",
         thumbs.len(),
@@ -255,7 +286,7 @@ fn contact_sheet(file: &Path, out: &Path, count: u32, columns: u32) -> CliResult
 
 fn rerun_cmd(file: &Path, config: &Path, out: &Path) -> CliResult {
     let cfg = RerunConfig::load(config).map_err(|e| match e {
-        RerunError::Io { .. } => CliError::failure(e.to_string()),
+        RerunError::Io { .. } => CliError::failure(crate::error::chain(&e)),
         other => CliError::bad_data(other.to_string()),
     })?;
     let rec = open(file)?;
@@ -274,8 +305,13 @@ fn rerun_cmd(file: &Path, config: &Path, out: &Path) -> CliResult {
 }
 
 fn recover_cmd(broken: &Path, fixed: &Path) -> CliResult {
-    let bytes = std::fs::read(broken)
-        .map_err(|e| CliError::failure(format!("cannot read {}: {e}", broken.display())))?;
+    let bytes = std::fs::read(broken).map_err(|e| {
+        CliError::failure(format!(
+            "cannot read {}: {e}",
+            broken.display(),
+            e = crate::error::chain(&e)
+        ))
+    })?;
     let report = recover(broken, &bytes, create(fixed)?).map_err(read_error)?;
     println!(
         "recovered {} messages in {} chunks and {} metadata records into {}",

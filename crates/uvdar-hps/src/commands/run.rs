@@ -71,8 +71,13 @@ pub fn run(args: RunArgs) -> CliResult {
         .control_socket
         .unwrap_or_else(|| config.control.socket.clone());
     if let Some(parent) = socket.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent)
-            .map_err(|e| CliError::failure(format!("cannot create {}: {e}", parent.display())))?;
+        std::fs::create_dir_all(parent).map_err(|e| {
+            CliError::failure(format!(
+                "cannot create {}: {e}",
+                parent.display(),
+                e = crate::error::chain(&e)
+            ))
+        })?;
     }
     let setup = Setup {
         config,

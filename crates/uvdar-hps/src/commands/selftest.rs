@@ -1,8 +1,10 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! `uvdar-hps selftest [--platform cyclone5|zynq-qemu|virt-qemu] [--json]`: bring-up checks
 //! of the HPS side (design ID, bridges, every interrupt line, DMA-330 loopback, u-dma-buf sync,
-//! camera chip ID). The checks themselves are `dma_proof::selftest` (they need `unsafe`, which
-//! this crate forbids); this module parses, prints and sets the exit status.
+//! camera chip ID). The hardware checks are `dma_proof::selftest` (the loopback starts the DMAC on
+//! raw addresses); the camera's chip ID is read here with the daemon's own camera driver
+//! (`I2C_RDWR`, the MT9V034's repeated-start register read). This module runs them, prints and
+//! sets the exit status.
 //!
 //! Output: one `PASS|FAIL|SKIP <check>: <detail>` line per check, then
 //! `selftest: N passed, M failed, K skipped`. `--json` prints one JSON object instead:
@@ -13,6 +15,8 @@
 use clap::{Args, ValueEnum};
 use dma_proof::selftest::{self, Paths, Platform, Status};
 
+use crate::camera::i2cdev::I2cDev;
+use crate::camera::Mt9v034;
 use crate::error::{CliError, CliResult};
 
 /// Platforms the self-test knows.
@@ -85,10 +89,30 @@ pub fn render(p: Platform, checks: &[selftest::Check], json: bool) -> (String, u
     (text, fail)
 }
 
+/// The camera's chip ID over I²C, with the daemon's driver (`camera-i2c-id`).
+fn camera_check(p: Platform, paths: &Paths) -> selftest::Check {
+    const NAME: &str = "camera-i2c-id";
+    if !p.has_fpga() {
+        return selftest::Check::new(NAME, Status::Skip, "no camera in QEMU");
+    }
+    let result = u8::try_from(paths.i2c_addr)
+        .map_err(|_| format!("i2c address {:#x} is not 7-bit", paths.i2c_addr))
+        .and_then(|addr| {
+            let bus = I2cDev::open(&paths.i2c).map_err(|e| crate::error::chain(&e))?;
+            let id = Mt9v034::new(Box::new(bus), addr)
+                .check_chip()
+                .map_err(|e| crate::error::chain(&e))?;
+            Ok(format!("chip id {id:#06x} (mt9v034) at {addr:#04x}"))
+        });
+    selftest::Check::from_result(NAME, result)
+}
+
 /// Run the self-test.
 pub fn run(args: SelftestArgs) -> CliResult {
     let p = platform(args.platform);
-    let checks = selftest::run_all(p, &Paths::default());
+    let paths = Paths::default();
+    let mut checks = selftest::run_all(p, &paths);
+    checks.push(camera_check(p, &paths));
     let (text, failed) = render(p, &checks, args.json);
     println!("{text}");
     if failed > 0 {

@@ -39,8 +39,12 @@ fn report(args: &StatusArgs) -> CliResult {
         if args.json {
             super::common::print_json(&v)?;
         } else {
-            let s: Status = serde_json::from_value(v)
-                .map_err(|e| CliError::failure(format!("malformed status from the daemon: {e}")))?;
+            let s: Status = serde_json::from_value(v).map_err(|e| {
+                CliError::failure(format!(
+                    "malformed status from the daemon: {e}",
+                    e = crate::error::chain(&e)
+                ))
+            })?;
             super::common::write_out(&s.render())?;
         }
         if !args.watch {

@@ -45,8 +45,12 @@ pub enum ThresholdAction {
 }
 
 fn print(v: &Value, as_json: bool) -> CliResult {
-    let t: Thresholds = serde_json::from_value(v.clone())
-        .map_err(|e| CliError::failure(format!("malformed thresholds from the daemon: {e}")))?;
+    let t: Thresholds = serde_json::from_value(v.clone()).map_err(|e| {
+        CliError::failure(format!(
+            "malformed thresholds from the daemon: {e}",
+            e = crate::error::chain(&e)
+        ))
+    })?;
     if as_json {
         super::common::print_json(v)?;
     } else {

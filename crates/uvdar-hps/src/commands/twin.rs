@@ -80,7 +80,7 @@ fn parse_sun(s: &str) -> Result<SunArg, String> {
         .split(',')
         .map(|t| t.trim().parse::<f64>())
         .collect::<Result<_, _>>()
-        .map_err(|e| format!("{s:?}: {e}"))?;
+        .map_err(|e| format!("{s:?}: {e}", e = crate::error::chain(&e)))?;
     match v[..] {
         [x, y, r] if v.iter().all(|c| c.is_finite()) && r > 0.0 => Ok(SunArg { x, y, r }),
         _ => Err(format!("{s:?} is not X,Y,R with a positive radius")),
@@ -92,7 +92,7 @@ fn parse_u64(s: &str) -> Result<u64, String> {
         Some(hex) => u64::from_str_radix(hex, 16),
         None => s.parse(),
     };
-    r.map_err(|e| format!("{s:?} is not a number: {e}"))
+    r.map_err(|e| format!("{s:?} is not a number: {e}", e = crate::error::chain(&e)))
 }
 
 fn source(args: &TwinArgs) -> Result<FrameSource, CliError> {
@@ -125,7 +125,7 @@ fn source(args: &TwinArgs) -> Result<FrameSource, CliError> {
 }
 
 fn chain(e: &dyn std::error::Error) -> String {
-    let mut msg = e.to_string();
+    let mut msg = crate::error::chain(&e);
     let mut src = e.source();
     while let Some(s) = src {
         msg = format!("{msg}: {s}");
@@ -144,8 +144,12 @@ pub fn run(args: TwinArgs) -> CliResult {
     }
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, stop.clone())
-            .map_err(|e| CliError::failure(format!("cannot install a signal handler: {e}")))?;
+        signal_hook::flag::register(sig, stop.clone()).map_err(|e| {
+            CliError::failure(format!(
+                "cannot install a signal handler: {e}",
+                e = crate::error::chain(&e)
+            ))
+        })?;
     }
     let mut cfg = TwinConfig::new(&args.devroot, source(&args)?);
     cfg.clock = Clock::RealTime { fps: args.fps };

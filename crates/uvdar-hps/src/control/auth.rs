@@ -102,7 +102,10 @@ pub fn resolve_group(group: &str) -> Result<Option<u32>, String> {
     match nix::unistd::Group::from_name(group) {
         Ok(Some(g)) => Ok(Some(g.gid.as_raw())),
         Ok(None) => Err(format!("no group named {group:?}")),
-        Err(e) => Err(format!("cannot look up group {group:?}: {e}")),
+        Err(e) => Err(format!(
+            "cannot look up group {group:?}: {e}",
+            e = crate::error::chain(&e)
+        )),
     }
 }
 
@@ -208,6 +211,10 @@ mod tests {
         }
         std::os::unix::fs::symlink("/etc", base.join("etc")).unwrap();
         let e = confine(&base, Path::new("etc/passwd"), "play").unwrap_err();
-        assert!(e.message.contains("symbolic"), "{e}");
+        assert!(
+            e.message.contains("symbolic"),
+            "{e}",
+            e = crate::error::chain(&e)
+        );
     }
 }

@@ -14,7 +14,7 @@ use super::protocol::{encode_request, ControlError, ReplyLine};
 #[derive(Debug, thiserror::Error)]
 pub enum ClientError {
     /// Nobody listens on the socket (or it cannot be opened).
-    #[error("cannot reach the daemon on {path}: {source}")]
+    #[error("cannot reach the daemon on {path}")]
     Connect {
         /// The socket path.
         path: PathBuf,
@@ -22,7 +22,7 @@ pub enum ClientError {
         source: std::io::Error,
     },
     /// The connection broke or timed out mid-request.
-    #[error("control connection to {path} failed: {source}")]
+    #[error("control connection to {path} failed")]
     Io {
         /// The socket path.
         path: PathBuf,
@@ -116,7 +116,7 @@ impl Client {
             }
             let reply: ReplyLine =
                 serde_json::from_str(&reply).map_err(|e| ClientError::BadReply {
-                    message: e.to_string(),
+                    message: crate::error::chain(&e),
                 })?;
             // Replies without our id are unsolicited errors (e.g. a timeout notice); a reply
             // with another id cannot happen with one request in flight, so skip it defensively.

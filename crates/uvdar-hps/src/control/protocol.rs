@@ -325,7 +325,7 @@ impl Command {
         tagged.insert("cmd".into(), Value::String(cmd.to_owned()));
         tagged.insert("args".into(), args);
         serde_json::from_value(Value::Object(tagged))
-            .map_err(|e| ControlError::invalid(format!("{cmd}: {e}")))
+            .map_err(|e| ControlError::invalid(format!("{cmd}: {e}", e = crate::error::chain(&e))))
     }
 
     /// The command's name on the wire.
@@ -384,14 +384,20 @@ pub fn decode_envelope(line: &[u8]) -> Result<RequestLine, (Option<u64>, Control
     let value: Value = serde_json::from_slice(line).map_err(|e| {
         (
             None,
-            ControlError::new(ErrorCode::BadRequest, format!("malformed json: {e}")),
+            ControlError::new(
+                ErrorCode::BadRequest,
+                format!("malformed json: {e}", e = crate::error::chain(&e)),
+            ),
         )
     })?;
     let id = value.get("id").and_then(Value::as_u64);
     let req: RequestLine = serde_json::from_value(value).map_err(|e| {
         (
             id,
-            ControlError::new(ErrorCode::BadRequest, format!("malformed request: {e}")),
+            ControlError::new(
+                ErrorCode::BadRequest,
+                format!("malformed request: {e}", e = crate::error::chain(&e)),
+            ),
         )
     })?;
     if req.v != PROTOCOL_VERSION {
@@ -427,7 +433,8 @@ pub fn args<T: serde::de::DeserializeOwned>(cmd: &str, args: Value) -> Result<T,
     } else {
         args
     };
-    serde_json::from_value(args).map_err(|e| ControlError::invalid(format!("{cmd}: {e}")))
+    serde_json::from_value(args)
+        .map_err(|e| ControlError::invalid(format!("{cmd}: {e}", e = crate::error::chain(&e))))
 }
 
 #[cfg(test)]
@@ -468,7 +475,11 @@ mod tests {
         }
         let e = Command::parse("status", serde_json::json!({"verbose": true})).unwrap_err();
         assert_eq!(e.code, ErrorCode::InvalidArgument);
-        assert!(e.message.contains("verbose"), "{e}");
+        assert!(
+            e.message.contains("verbose"),
+            "{e}",
+            e = crate::error::chain(&e)
+        );
         let e = Command::parse("record.begin", Value::Null).unwrap_err();
         assert_eq!(e.code, ErrorCode::UnknownCommand);
         let e = Command::parse("grab", serde_json::json!(5)).unwrap_err();
@@ -486,7 +497,12 @@ mod tests {
             b"null",
         ] {
             let (_, e) = decode_envelope(bad).unwrap_err();
-            assert_eq!(e.code, ErrorCode::BadRequest, "{e}");
+            assert_eq!(
+                e.code,
+                ErrorCode::BadRequest,
+                "{e}",
+                e = crate::error::chain(&e)
+            );
         }
         let (id, e) = decode_envelope(br#"{"v":1,"id":5,"cmd":"x","extra":1}"#).unwrap_err();
         assert_eq!((id, e.code), (Some(5), ErrorCode::BadRequest));
@@ -496,7 +512,11 @@ mod tests {
     fn wrong_version_is_refused_with_its_own_code() {
         let (id, e) = decode_request(br#"{"v":2,"id":1,"cmd":"status"}"#).unwrap_err();
         assert_eq!((id, e.code), (Some(1), ErrorCode::UnsupportedVersion));
-        assert!(e.message.contains("version 2"), "{e}");
+        assert!(
+            e.message.contains("version 2"),
+            "{e}",
+            e = crate::error::chain(&e)
+        );
     }
 
     #[test]

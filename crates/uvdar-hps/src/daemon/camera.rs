@@ -85,7 +85,7 @@ impl CameraLink {
                 Ok(())
             }
             Err(e) => {
-                self.why = e.to_string();
+                self.why = crate::error::chain(&e);
                 self.shown.last_i2c_error = Some(self.why.clone());
                 Err(e)
             }
@@ -111,15 +111,15 @@ impl CameraLink {
         let r = f(self.sensor()?);
         r.map_err(|e| {
             if matches!(e, CameraError::Bus(_)) {
-                self.why = e.to_string();
+                self.why = crate::error::chain(&e);
                 self.shown.last_i2c_error = Some(self.why.clone());
                 self.sensor = None;
             }
             match e {
                 CameraError::ExposureRange { .. } | CameraError::BadFlip { .. } => {
-                    ControlError::invalid(e.to_string())
+                    ControlError::invalid(crate::error::chain(&e))
                 }
-                _ => ControlError::failed(e.to_string()),
+                _ => ControlError::failed(crate::error::chain(&e)),
             }
         })
     }
@@ -141,7 +141,7 @@ impl CameraLink {
                 }
                 Err(e) => {
                     // `with` recorded bus errors; a refused reconnection says why here.
-                    self.shown.last_i2c_error = Some(e.to_string());
+                    self.shown.last_i2c_error = Some(crate::error::chain(&e));
                 }
             }
         }
@@ -172,14 +172,15 @@ impl<B: Backend> Daemon<B> {
         let cam = &mut self.camera;
         match cmd {
             Command::CameraExposure(ExposureArgs { rows: Some(rows) }) => {
-                check_exposure(rows).map_err(|e| ControlError::invalid(e.to_string()))?;
+                check_exposure(rows).map_err(|e| ControlError::invalid(crate::error::chain(&e)))?;
                 cam.with(|s| s.set_exposure(rows))?;
             }
             Command::CameraAec(AecArgs { on: Some(on) }) => {
                 cam.with(|s| s.set_aec(on))?;
             }
             Command::CameraFlip(FlipArgs { mode: Some(mode) }) => {
-                let f = Flip::parse(&mode).map_err(|e| ControlError::invalid(e.to_string()))?;
+                let f = Flip::parse(&mode)
+                    .map_err(|e| ControlError::invalid(crate::error::chain(&e)))?;
                 cam.with(|s| s.set_flip(f))?;
             }
             // camera.get, the setters without a value, and anything else routed here only read.

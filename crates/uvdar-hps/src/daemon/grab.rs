@@ -67,8 +67,13 @@ impl Grab {
     ) -> Result<Self, String> {
         let path = match &output {
             GrabOutput::Png(dir) => {
-                std::fs::create_dir_all(dir)
-                    .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+                std::fs::create_dir_all(dir).map_err(|e| {
+                    format!(
+                        "cannot create {}: {e}",
+                        dir.display(),
+                        e = crate::error::chain(&e)
+                    )
+                })?;
                 dir.clone()
             }
             GrabOutput::Mcap(file) => {
@@ -96,7 +101,12 @@ impl Grab {
                     let _ = waker.wake();
                 }
             })
-            .map_err(|e| format!("cannot start the grab writer: {e}"))?;
+            .map_err(|e| {
+                format!(
+                    "cannot start the grab writer: {e}",
+                    e = crate::error::chain(&e)
+                )
+            })?;
         let span = seconds.unwrap_or(frames as f64 / 60.0);
         Ok(Self {
             tx: Some(tx),
@@ -166,14 +176,24 @@ fn write_all(output: &GrabOutput, rx: &Receiver<Grabbed>) -> Result<u64, String>
                 let img =
                     image::GrayImage::from_raw(FRAME_WIDTH, FRAME_HEIGHT, px.pixels().to_vec())
                         .ok_or_else(|| "frame of the wrong size".to_owned())?;
-                img.save(&path)
-                    .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+                img.save(&path).map_err(|e| {
+                    format!(
+                        "cannot write {}: {e}",
+                        path.display(),
+                        e = crate::error::chain(&e)
+                    )
+                })?;
                 n += 1;
             }
         }
         GrabOutput::Mcap(file) => {
-            let f =
-                File::create(file).map_err(|e| format!("cannot create {}: {e}", file.display()))?;
+            let f = File::create(file).map_err(|e| {
+                format!(
+                    "cannot create {}: {e}",
+                    file.display(),
+                    e = crate::error::chain(&e)
+                )
+            })?;
             let settings = WriterSettings {
                 image_every: 1,
                 ..WriterSettings::default()
@@ -182,8 +202,13 @@ fn write_all(output: &GrabOutput, rx: &Receiver<Grabbed>) -> Result<u64, String>
                 daemon_version: env!("CARGO_PKG_VERSION").into(),
                 ..RecordingMetadata::default()
             };
-            let mut w = RecordingWriter::new(BufWriter::new(f), &settings, &meta)
-                .map_err(|e| format!("cannot start {}: {e}", file.display()))?;
+            let mut w = RecordingWriter::new(BufWriter::new(f), &settings, &meta).map_err(|e| {
+                format!(
+                    "cannot start {}: {e}",
+                    file.display(),
+                    e = crate::error::chain(&e)
+                )
+            })?;
             for (frame, wall_ns, px) in rx {
                 let mut rec = FrameRecord {
                     frame: u64::from(frame),
@@ -192,11 +217,16 @@ fn write_all(output: &GrabOutput, rx: &Receiver<Grabbed>) -> Result<u64, String>
                     ..FrameRecord::default()
                 };
                 w.write_frame(&mut rec, 0, "grab")
-                    .map_err(|e| e.to_string())?;
+                    .map_err(|e| crate::error::chain(&e))?;
                 n += 1;
             }
-            w.finish()
-                .map_err(|e| format!("cannot finish {}: {e}", file.display()))?;
+            w.finish().map_err(|e| {
+                format!(
+                    "cannot finish {}: {e}",
+                    file.display(),
+                    e = crate::error::chain(&e)
+                )
+            })?;
         }
     }
     Ok(n)

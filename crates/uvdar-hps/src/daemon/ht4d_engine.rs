@@ -27,8 +27,8 @@ impl Ht4dEngine {
             manchester: cfg.manchester_code,
             strict: true,
         };
-        let sequences =
-            ht4d::parse_sequences(sequences_text, format).map_err(|e| format!("sequences: {e}"))?;
+        let sequences = ht4d::parse_sequences(sequences_text, format)
+            .map_err(|e| format!("sequences: {e}", e = crate::error::chain(&e)))?;
         Self::with_sequences(cfg, sequences)
     }
 
@@ -36,7 +36,8 @@ impl Ht4dEngine {
     pub fn with_sequences(cfg: &TrackerConfig, sequences: Vec<Vec<bool>>) -> Result<Self, String> {
         let params = cfg.ht4d_params()?;
         let count = sequences.len();
-        let config = ht4d::Config::new(params, sequences).map_err(|e| format!("tracker: {e}"))?;
+        let config = ht4d::Config::new(params, sequences)
+            .map_err(|e| format!("tracker: {e}", e = crate::error::chain(&e)))?;
         Ok(Self {
             tracker: Tracker::new(config),
             feeder: TimingFeeder::new(),

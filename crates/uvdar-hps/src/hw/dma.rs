@@ -169,8 +169,9 @@ impl FrameDma {
             )
             .map_err(FrameDmaError::Map)?;
         let driver = Driver::probe(regs)?;
-        let channel = Channel::new(0).map_err(|e| FrameDmaError::Program(e.to_string()))?;
-        let event = Event::new(0).map_err(|e| FrameDmaError::Program(e.to_string()))?;
+        let channel =
+            Channel::new(0).map_err(|e| FrameDmaError::Program(crate::error::chain(&e)))?;
+        let event = Event::new(0).map_err(|e| FrameDmaError::Program(crate::error::chain(&e)))?;
         if layout.slots() * PROGRAM_STRIDE > Layout::CODE_BYTES {
             return Err(FrameDmaError::Program(format!(
                 "{} ring slots need more microcode space",
@@ -193,13 +194,13 @@ impl FrameDma {
             });
         let udmabuf = range_of(buf.phys(), buf.bus().len());
         let src = u32::try_from(map::FRAME_BRAM.base)
-            .map_err(|e| FrameDmaError::Program(e.to_string()))?;
+            .map_err(|e| FrameDmaError::Program(crate::error::chain(&e)))?;
         let cfg = Config::cyclone_v();
         let mut programs = Vec::with_capacity(layout.slots());
         for slot in 0..layout.slots() {
             let dst = phys(layout.slot_offset(slot))?;
-            let code =
-                frame_copy(src, dst, &opts).map_err(|e| FrameDmaError::Program(e.to_string()))?;
+            let code = frame_copy(src, dst, &opts)
+                .map_err(|e| FrameDmaError::Program(crate::error::chain(&e)))?;
             if code.len() > PROGRAM_STRIDE {
                 return Err(FrameDmaError::Program(format!(
                     "frame copy program of {} bytes",
@@ -340,7 +341,7 @@ impl FrameDma {
                 let p = &self.programs[job.slot % self.programs.len()];
                 let end = u64::from(p.phys) + p.code.len() as u64;
                 let state = self.driver.status(self.channel).map_or_else(
-                    |e| e.to_string(),
+                    |e| crate::error::chain(&e),
                     |st| {
                         // CPC at the program's end: it ran and its completion was lost; else
                         // it never started (the DMAGO was not executed).
@@ -362,7 +363,7 @@ impl FrameDma {
             }
             Err(e) => {
                 self.busy = None;
-                let msg = e.to_string();
+                let msg = crate::error::chain(&e);
                 Completion::Fault(job, self.recover_after(msg))
             }
         }
@@ -374,7 +375,7 @@ impl FrameDma {
             Err(e) => {
                 // Try again before the next start.
                 self.needs_recover = true;
-                format!("{msg}; recovery failed: {e}")
+                format!("{msg}; recovery failed: {e}", e = crate::error::chain(&e))
             }
         }
     }

@@ -340,7 +340,7 @@ impl HwBackend {
                     Ok(()) => self.stored(job.frame, job.slot),
                     Err(e) => {
                         out.push(HwEvent::DmaFault {
-                            message: e.to_string(),
+                            message: crate::error::chain(&e),
                         });
                         self.missed(job.frame, ImageMiss::DmaFault);
                     }

@@ -31,7 +31,10 @@ pub fn attributes(dir: &Path) -> Result<(u64, u64), BackendError> {
         let p = dir.join(name);
         let text = std::fs::read_to_string(&p).map_err(|e| BackendError::Open {
             path: p.display().to_string(),
-            reason: format!("{e} (is the u-dma-buf module loaded?)"),
+            reason: format!(
+                "{e} (is the u-dma-buf module loaded?)",
+                e = crate::error::chain(&e)
+            ),
         })?;
         parse_number(text.trim()).ok_or_else(|| BackendError::Open {
             path: p.display().to_string(),
@@ -191,7 +194,7 @@ impl CacheSync for DeviceSync {
         let path = self.attrs.join(to.attribute());
         std::fs::write(&path, format!("{value:#x}")).map_err(|e| SyncError::Attribute {
             path,
-            reason: e.to_string(),
+            reason: crate::error::chain(&e),
         })
     }
 }
@@ -226,9 +229,9 @@ impl UdmaBuf {
             reason,
         };
         let map = MmioRegion::open_with(path, offset, len, caching)
-            .map_err(|e| open_err(e.to_string()))?;
+            .map_err(|e| open_err(crate::error::chain(&e)))?;
         // A second descriptor for the ioctls; the mapping does not keep its own.
-        let file = File::open(path).map_err(|e| open_err(e.to_string()))?;
+        let file = File::open(path).map_err(|e| open_err(crate::error::chain(&e)))?;
         let sync = DeviceSync::new(file, path.clone(), attrs.to_owned());
         if let Some(addr) = sync.dma_addr().filter(|&a| a != phys) {
             tracing::warn!(
@@ -241,7 +244,8 @@ impl UdmaBuf {
         // Probe the sync path once: the first frame must not be the one finding out.
         if let Err(e) = buf.take_for_cpu(0, 16, Direction::FromDevice) {
             return Err(open_err(format!(
-                "{e} (set device.udmabuf_access = \"mem\" for the uncached bring-up mapping)"
+                "{e} (set device.udmabuf_access = \"mem\" for the uncached bring-up mapping)",
+                e = crate::error::chain(&e)
             )));
         }
         Ok(buf)
@@ -466,7 +470,8 @@ mod tests {
             let e = sync_value(big, 16, Direction::FromDevice).unwrap_err();
             assert!(
                 matches!(e, SyncError::Range { offset, .. } if offset == big),
-                "{e}"
+                "{e}",
+                e = crate::error::chain(&e)
             );
         }
         // Rounding up would overflow the 32-bit size field (and a 32-bit usize): no panic.
@@ -558,8 +563,16 @@ mod tests {
         // No attribute files and no ioctls: stale cache lines would go unnoticed.
         let attrs = dir.path().join("missing");
         let e = UdmaBuf::open(&UdmabufMap::PhysFile(mem.clone()), &attrs, 0, 4096).unwrap_err();
-        assert!(e.to_string().contains("sync_for_cpu"), "{e}");
-        assert!(e.to_string().contains("udmabuf_access"), "{e}");
+        assert!(
+            crate::error::chain(&e).contains("sync_for_cpu"),
+            "{e}",
+            e = crate::error::chain(&e)
+        );
+        assert!(
+            crate::error::chain(&e).contains("udmabuf_access"),
+            "{e}",
+            e = crate::error::chain(&e)
+        );
         // Uncached (the /dev/mem fallback) does not depend on syncs.
         UdmaBuf::open(&UdmabufMap::DevMem(mem), &attrs, 0, 4096).unwrap();
     }
@@ -568,8 +581,9 @@ mod tests {
     fn missing_attributes_name_the_file() {
         let e = attributes(Path::new("/nonexistent/udmabuf0")).unwrap_err();
         assert!(
-            e.to_string().contains("/nonexistent/udmabuf0/phys_addr"),
-            "{e}"
+            crate::error::chain(&e).contains("/nonexistent/udmabuf0/phys_addr"),
+            "{e}",
+            e = crate::error::chain(&e)
         );
     }
 }

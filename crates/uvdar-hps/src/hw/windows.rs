@@ -83,7 +83,7 @@ impl PhysMapper {
         };
         MmioRegion::open(path, offset, len).map_err(|e| BackendError::Open {
             path: path.display().to_string(),
-            reason: format!("{what}: {e}"),
+            reason: format!("{what}: {e}", e = crate::error::chain(&e)),
         })
     }
 }
