@@ -6,6 +6,8 @@
 //! becomes text — the CLI's stderr, a log line, a control-socket reply, a self-test detail, the
 //! twin's failure note — it goes through [`chain`], so no cause is lost and none is repeated.
 
+#![forbid(unsafe_code)]
+
 use std::error::Error;
 
 /// `e` and its sources, `: `-separated; a source whose message already ends the text (a layer
