@@ -9,6 +9,11 @@ use crate::outcome::{Outcome, Report};
 
 pub use crate::fill::Fill;
 
+/// The bus address of byte `at` of a region at `base` (for messages; u64, so it cannot wrap).
+fn byte_addr(base: u32, at: usize) -> u64 {
+    u64::from(base) + at as u64
+}
+
 /// A memory range the case initialises and whose final contents are compared.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Region {
@@ -175,7 +180,7 @@ pub fn unchanged(case: &Case, out: &Outcome) -> Result<(), String> {
             return Err(format!(
                 "{} changed at {:#010x}",
                 r.name,
-                r.addr + at as u32
+                byte_addr(r.addr, at)
             ));
         }
     }
@@ -205,7 +210,7 @@ pub fn expect_blocks(case: &Case, out: &Outcome, zeros: bool) -> Result<(), Stri
     let src = case.region("src").map(|si| (si, case.initial(si)));
     if let Some((si, init)) = &src {
         if let Some(at) = first_difference(&out.regions[*si], init) {
-            let addr = case.regions[*si].addr + at as u32;
+            let addr = byte_addr(case.regions[*si].addr, at);
             return Err(format!("src changed at {addr:#010x}"));
         }
     }
@@ -225,7 +230,7 @@ pub fn expect_blocks(case: &Case, out: &Outcome, zeros: bool) -> Result<(), Stri
         None => Ok(()),
         Some(at) => Err(format!(
             "dst byte {:#010x} is {:#04x}, expected {:#04x} ({})",
-            dr.addr + at as u32,
+            byte_addr(dr.addr, at),
             out.regions[di].get(at).copied().unwrap_or(0),
             want.get(at).copied().unwrap_or(0),
             if copied.get(at) == Some(&true) {

@@ -286,14 +286,14 @@ pub fn programs(l: &Layout) -> Result<Vec<Case>, ProofError> {
     ];
     // DMASTZ: 10 aligned bursts of 8 × 16 bytes, then 2 bursts of 4-byte beats × 3 at dst+2,
     // where the first beat of each burst stops at the next word (QEMU's and the AXI rule).
-    for (idx, (off, beat, len, times)) in
+    for ((off, beat, len, times), idx) in
         [(0u32, BeatSize::B8, 16u8, 10u32), (2, BeatSize::B4, 3, 2)]
             .into_iter()
-            .enumerate()
+            .zip(0u8..)
     {
         let name = format!("stz-{}x{}x{times}-d{off}", beat.bytes(), len);
         let dst = l.dst() + off;
-        let e = 3 + idx as u8;
+        let e = 3 + idx;
         let ccr = Ccr::mem_to_mem(beat, len)
             .bits()
             .map_err(|err| ProofError::Build {
@@ -311,7 +311,7 @@ pub fn programs(l: &Layout) -> Result<Vec<Case>, ProofError> {
         let mut c = completing(
             name,
             vec![(l.prog(0), prog)],
-            regions(l, 40 + idx as u32, l.src() + 4, dst + burst * times),
+            regions(l, 40 + u32::from(idx), l.src() + 4, dst + burst * times),
             e,
             e,
         );

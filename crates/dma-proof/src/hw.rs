@@ -204,9 +204,9 @@ impl Target for HwTarget {
         if self.abort_line.is_none() {
             // Without an abort line in the device tree, the level it would carry: any fault.
             use fpga_regs::RegisterBus;
-            let rd = |off| {
+            let rd = |off: usize| {
                 self.regs.read32(off).map_err(|e| ProofError::Memory {
-                    addr: off as u32,
+                    addr: u32::try_from(off).unwrap_or(u32::MAX),
                     len: 4,
                     reason: error_report::chain(&e),
                 })

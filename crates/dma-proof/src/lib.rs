@@ -18,6 +18,17 @@
 //! `proof` feature, which brings the case lists, the fault injection, both executors and the
 //! comparison.
 
+// The board is 32-bit: every narrowing or sign-changing cast is checked (issue 14); the few
+// that remain say why they cannot lose bits. Test code is exempt.
+#![cfg_attr(
+    not(test),
+    warn(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_possible_wrap
+    )
+)]
+
 #[cfg(feature = "proof")]
 pub mod case;
 #[cfg(feature = "proof")]

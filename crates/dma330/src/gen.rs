@@ -133,6 +133,7 @@ pub fn emit_copy(
             continue;
         }
         // beats <= 16 for every chunk: head/tail < 8, rem_beats < burst_len.
+        #[allow(clippy::cast_possible_truncation)]
         let ccr = opts.ccr(chunk_beat, beats as u8, true, true)?;
         b.push(Insn::Mov {
             reg: MovReg::Ccr,

@@ -15,6 +15,17 @@
 //! Cyclone V specifics (secure frame 0xFFE0_1000, resets, the kernel's pl330 driver) are in
 //! [`cyclone5`] and `docs/dma330.md`.
 
+// The board is 32-bit: every narrowing or sign-changing cast is checked (issue 14); the few
+// that remain say why they cannot lose bits. Test code is exempt.
+#![cfg_attr(
+    not(test),
+    warn(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_possible_wrap
+    )
+)]
+
 pub mod asm;
 mod barrier;
 pub mod ccr;

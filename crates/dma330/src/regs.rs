@@ -137,6 +137,7 @@ impl ThreadState {
             14 => Self::FaultCompleting,
             15 => Self::Faulting,
             // The mask above keeps the value below 16.
+            #[allow(clippy::cast_possible_truncation)]
             other => Self::Reserved(other as u8),
         }
     }

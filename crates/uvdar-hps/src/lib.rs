@@ -3,6 +3,17 @@
 //!
 //! The binary is a thin layer over this library: [`cli`] parses the command line and dispatches
 //! to one module per subcommand under [`commands`].
+
+// The board is 32-bit: every narrowing or sign-changing cast is checked (issue 14); the few
+// that remain say why they cannot lose bits. Test code is exempt.
+#![cfg_attr(
+    not(test),
+    warn(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_possible_wrap
+    )
+)]
 // `unsafe` is denied (workspace lints) except in `hw::dma`, which starts the DMA-330, and
 // `camera::i2cdev`, which issues the I2C_RDWR ioctl.
 #![deny(unsafe_code)]

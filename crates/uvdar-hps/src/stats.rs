@@ -6,6 +6,18 @@
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
+/// Nearest-rank quantile of sorted values: the smallest value with at least q·n values at or
+/// below it (`None` for no values; `q` is clamped to 0..=1).
+pub fn nearest_rank(sorted: &[f64], q: f64) -> Option<f64> {
+    if sorted.is_empty() {
+        return None;
+    }
+    // q·n is within 0..=n, so the rank fits usize and is never negative.
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let rank = (q.clamp(0.0, 1.0) * sorted.len() as f64).ceil() as usize;
+    Some(sorted[rank.clamp(1, sorted.len()) - 1])
+}
+
 /// The last `capacity` samples of a duration, for percentiles.
 #[derive(Debug, Clone)]
 pub struct Window {
@@ -48,9 +60,7 @@ impl Window {
         }
         let mut sorted: Vec<f64> = self.samples.iter().copied().collect();
         sorted.sort_by(f64::total_cmp);
-        // Nearest rank: the smallest value with at least q·n samples at or below it.
-        let rank = (q.clamp(0.0, 1.0) * sorted.len() as f64).ceil() as usize;
-        Some(sorted[rank.clamp(1, sorted.len()) - 1])
+        nearest_rank(&sorted, q)
     }
 
     /// Mean of the samples held, if any.

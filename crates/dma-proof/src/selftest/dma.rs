@@ -15,7 +15,9 @@ use super::{fnv1a, Check, Paths, Platform, Status};
 use crate::fill::Fill;
 
 /// Bytes the loopback copies.
-const LOOP_LEN: usize = 64 << 10;
+const LOOP_BYTES: u32 = 64 << 10;
+/// [`LOOP_BYTES`] as a length in memory.
+const LOOP_LEN: usize = LOOP_BYTES as usize;
 /// Bytes the sync round trip uses.
 const SYNC_LEN: usize = 4096;
 
@@ -92,7 +94,7 @@ fn run_loopback(
 ) -> Result<String, String> {
     let (file, phys, size, what) = buf;
     let need = 2 * LOOP_LEN + 4096;
-    if (*size as usize) < need {
+    if usize::try_from(*size).is_ok_and(|s| s < need) {
         return Err(format!(
             "{what} has {size} bytes, the loopback needs {need}"
         ));
@@ -103,11 +105,7 @@ fn run_loopback(
     let regs =
         MmioRegion::open(regs_file, dmac, regs::FRAME_LEN).map_err(|e| error_report::chain(&e))?;
     let drv = Driver::probe(&regs).map_err(|e| error_report::chain(&e))?;
-    let (src, dst, prog) = (
-        phys32,
-        phys32 + LOOP_LEN as u32,
-        phys32 + 2 * LOOP_LEN as u32,
-    );
+    let (src, dst, prog) = (phys32, phys32 + LOOP_BYTES, phys32 + 2 * LOOP_BYTES);
     let (ch, ev) = (
         Channel::new(7).map_err(|e| error_report::chain(&e))?,
         Event::new(7).map_err(|e| error_report::chain(&e))?,
@@ -116,8 +114,7 @@ fn run_loopback(
         event: Some(ev),
         ..CopyOptions::default()
     };
-    let mut code =
-        gen::copy(src, dst, LOOP_LEN as u32, &opts).map_err(|e| error_report::chain(&e))?;
+    let mut code = gen::copy(src, dst, LOOP_BYTES, &opts).map_err(|e| error_report::chain(&e))?;
     code.resize(code.len().next_multiple_of(4), 0);
     if code.len() > 4096 {
         return Err(format!("loopback program of {} bytes", code.len()));

@@ -227,7 +227,7 @@ impl<B: RegisterBus> Driver<B> {
             });
         }
         // DMAGO on the manager thread, secure (ns = 0): byte0 = 0xA0, byte1 = channel.
-        self.debug(regs::dbginst0_manager(0xa0, n as u8), program)?;
+        self.debug(regs::dbginst0_manager(0xa0, ch.byte()), program)?;
         match self.manager_fault()? {
             Some(e) => Err(e),
             None => Ok(()),
@@ -301,8 +301,8 @@ impl<B: RegisterBus> Driver<B> {
 
     /// Kill channel `ch` (DMAKILL on its thread) and wait until it has stopped.
     pub fn kill(&self, ch: Channel) -> Result<(), DmaError> {
-        let n = self.check_channel(ch)?;
-        self.debug(regs::dbginst0_channel(n as u8, 0x01, 0), 0)?;
+        self.check_channel(ch)?;
+        self.debug(regs::dbginst0_channel(ch.byte(), 0x01, 0), 0)?;
         let start = Instant::now();
         loop {
             let status = self.status(ch)?;
@@ -348,7 +348,7 @@ impl<B: RegisterBus> Driver<B> {
     /// release a channel waiting in `DMAWFE` or to self-test the interrupt path.
     pub fn send_event(&self, event: Event) -> Result<(), DmaError> {
         self.check_event(event)?;
-        self.debug(regs::dbginst0_manager(0x34, (event.get() as u8) << 3), 0)
+        self.debug(regs::dbginst0_manager(0x34, event.byte() << 3), 0)
     }
 }
 

@@ -108,12 +108,17 @@ fn step(ch: &mut ChannelState, cfg: &Config, shared: &mut Shared, mem: &mut dyn 
     let insn = match fetch(pc, mem) {
         Ok(i) => i,
         Err((bits, advance)) => {
-            ch.pc = pc.wrapping_add(advance as u32);
+            // An instruction is at most 6 bytes long.
+            #[allow(clippy::cast_possible_truncation)]
+            let advance = advance as u32;
+            ch.pc = pc.wrapping_add(advance);
             ch.raise(bits);
             return true;
         }
     };
     match execute(ch, cfg, shared, mem, insn) {
+        // An instruction is at most 6 bytes long.
+        #[allow(clippy::cast_possible_truncation)]
         Flow::Next => ch.pc = pc.wrapping_add(insn.len() as u32),
         Flow::Jump(target) => ch.pc = target,
         Flow::Stall => return false,
@@ -271,7 +276,7 @@ fn execute(
             }
             let bit = event.mask();
             // Same narrowing as the field: events are < 32.
-            ch.wakeup = event.get() as u8;
+            ch.wakeup = event.byte();
             if !shared.inten & shared.ris & bit != 0 {
                 ch.state = ThreadState::Executing;
                 if shared.peers_waiting & bit == 0 {
@@ -293,7 +298,7 @@ fn execute(
                 WfpMode::Periph => (true, 2),
             };
             if shared.periph_busy & (1 << periph.get()) != 0 {
-                ch.wakeup = periph.get() as u8;
+                ch.wakeup = periph.byte();
                 ch.state = ThreadState::WaitingPeriph;
                 Flow::Stall
             } else {

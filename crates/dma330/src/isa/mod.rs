@@ -179,8 +179,9 @@ impl Insn {
             }
             Insn::Lp { lc, count } => {
                 // count is 1..=256 by construction, so count - 1 fits a byte.
+                #[allow(clippy::cast_possible_truncation)]
                 let stored = (count.get() - 1) as u8;
-                out.extend_from_slice(&[0x20 | ((lc.index() as u8) << 1), stored]);
+                out.extend_from_slice(&[0x20 | (lc.bit() << 1), stored]);
             }
             Insn::LpEnd {
                 lc,
@@ -194,7 +195,7 @@ impl Insn {
                     });
                 }
                 let nf = u8::from(!forever) << 4;
-                let lc = (lc.index() as u8) << 2;
+                let lc = lc.bit() << 2;
                 out.extend_from_slice(&[0x28 | nf | lc | cond.bits(), jump]);
             }
             Insn::Mov { reg, imm } => {

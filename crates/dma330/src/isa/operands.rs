@@ -26,20 +26,22 @@ macro_rules! small_number {
             pub const MAX: u16 = $max;
             #[doc = concat!("A ", $what, ", checked against its range.")]
             pub fn new(value: u16) -> Result<Self, IsaError> {
-                if ($min..=$max).contains(&value) {
-                    // The range check above bounds the value by MAX < 256.
-                    Ok(Self(value as u8))
-                } else {
-                    Err(IsaError::OutOfRange {
+                match u8::try_from(value) {
+                    Ok(v) if ($min..=$max).contains(&value) => Ok(Self(v)),
+                    _ => Err(IsaError::OutOfRange {
                         what: $what,
                         value: u32::from(value),
                         max: $max,
-                    })
+                    }),
                 }
             }
             /// The number.
             pub fn get(self) -> u16 {
                 u16::from(self.0)
+            }
+            /// The number as the byte the encodings carry.
+            pub(crate) fn byte(self) -> u8 {
+                self.0
             }
         }
     };
@@ -120,6 +122,10 @@ pub enum LoopReg {
 
 impl LoopReg {
     pub(crate) fn index(self) -> usize {
+        usize::from(self.bit())
+    }
+    /// 0 or 1, the bit the encodings carry.
+    pub(crate) fn bit(self) -> u8 {
         match self {
             LoopReg::Lc0 => 0,
             LoopReg::Lc1 => 1,

@@ -121,7 +121,8 @@ impl<M: Memory> Inner<M> {
         let on_channel = d0 & 1 != 0;
         let chan = ((d0 >> 8) & 7) as usize;
         let b = d1.to_le_bytes();
-        let bytes = [(d0 >> 16) as u8, (d0 >> 24) as u8, b[0], b[1], b[2], b[3]];
+        let [_, _, i0, i1] = d0.to_le_bytes();
+        let bytes = [i0, i1, b[0], b[1], b[2], b[3]];
         let bits = match (on_channel, chan < self.chans.len()) {
             (true, false) => Err(fault::OPERAND_INVALID),
             _ => self.debug_insn(on_channel, chan, &bytes),

@@ -86,6 +86,15 @@ impl Line<'_> {
             .filter(|&v| v <= max)
             .ok_or_else(|| self.bad(i, expected))
     }
+    /// [`Self::number`] in the operand's type (`max` fits it, so the conversion cannot fail).
+    fn number_as<T: TryFrom<u64>>(
+        &self,
+        i: usize,
+        max: u64,
+        expected: &'static str,
+    ) -> Result<T, TextError> {
+        T::try_from(self.number(i, max, expected)?).map_err(|_| self.bad(i, expected))
+    }
     fn keyword(
         &self,
         i: usize,
@@ -105,13 +114,12 @@ impl Line<'_> {
         }
     }
     fn periph(&self, i: usize) -> Result<Periph, TextError> {
-        let v = self.number(i, 31, "a peripheral number 0..=31")?;
-        // Bounded to 31 above.
-        Periph::new(v as u16).map_err(|_| self.bad(i, "a peripheral number 0..=31"))
+        let v = self.number_as(i, 31, "a peripheral number 0..=31")?;
+        Periph::new(v).map_err(|_| self.bad(i, "a peripheral number 0..=31"))
     }
     fn event(&self, i: usize) -> Result<Event, TextError> {
-        let v = self.number(i, 31, "an event number 0..=31")?;
-        Event::new(v as u16).map_err(|_| self.bad(i, "an event number 0..=31"))
+        let v = self.number_as(i, 31, "an event number 0..=31")?;
+        Event::new(v).map_err(|_| self.bad(i, "an event number 0..=31"))
     }
     fn lc(&self, i: usize) -> Result<LoopReg, TextError> {
         Ok([LoopReg::Lc0, LoopReg::Lc1][self.keyword(i, &["LC0", "LC1"], "LC0 or LC1")?])
@@ -142,7 +150,7 @@ fn parse_insn(l: &Line<'_>) -> Result<(Insn, Option<Target>), TextError> {
         let target = if is_ident(op) {
             Target::Label(op.to_owned())
         } else {
-            Target::Raw(l.number(1, 255, "a label or a jump distance 0..=255")? as u8)
+            Target::Raw(l.number_as(1, 255, "a label or a jump distance 0..=255")?)
         };
         let forever = l.flag(2, "forever")?;
         return Ok((
@@ -198,15 +206,12 @@ fn parse_insn(l: &Line<'_>) -> Result<(Insn, Option<Target>), TextError> {
                 [l.keyword(0, &["SAR", "CCR", "DAR"], "SAR, CCR or DAR")?];
             Insn::Mov {
                 reg,
-                imm: l.number(1, u64::from(u32::MAX), "a 32-bit value")? as u32,
+                imm: l.number_as(1, u64::from(u32::MAX), "a 32-bit value")?,
             }
         }
         "DMAADDH" | "DMAADNH" => {
             l.count(2, 2, "a register and a 16-bit value")?;
-            let (reg, imm) = (
-                l.addr_reg(0)?,
-                l.number(1, 0xffff, "a 16-bit value")? as u16,
-            );
+            let (reg, imm) = (l.addr_reg(0)?, l.number_as(1, 0xffff, "a 16-bit value")?);
             if m == "DMAADDH" {
                 Insn::AddH { reg, imm }
             } else {
@@ -216,9 +221,8 @@ fn parse_insn(l: &Line<'_>) -> Result<(Insn, Option<Target>), TextError> {
         "DMALP" => {
             l.count(2, 2, "a loop counter and an iteration count")?;
             let lc = l.lc(0)?;
-            let n = l.number(1, 256, "an iteration count 1..=256")?;
-            let count =
-                LoopCount::new(n as u16).map_err(|_| l.bad(1, "an iteration count 1..=256"))?;
+            let n = l.number_as(1, 256, "an iteration count 1..=256")?;
+            let count = LoopCount::new(n).map_err(|_| l.bad(1, "an iteration count 1..=256"))?;
             Insn::Lp { lc, count }
         }
         "DMAFLUSHP" => {
@@ -256,7 +260,7 @@ fn parse_insn(l: &Line<'_>) -> Result<(Insn, Option<Target>), TextError> {
                 .and_then(parse_number)
                 .and_then(|n| Channel::new(u16::try_from(n).ok()?).ok())
                 .ok_or_else(|| l.bad(0, "a channel C0..C7"))?;
-            let pc = l.number(1, u64::from(u32::MAX), "a 32-bit address")? as u32;
+            let pc = l.number_as(1, u64::from(u32::MAX), "a 32-bit address")?;
             Insn::Go {
                 channel,
                 pc,
@@ -330,6 +334,8 @@ pub fn assemble(src: &str) -> Result<Vec<u8>, TextError> {
                             label,
                         });
                     };
+                    // A program is a few KiB: offsets are far below i64::MAX.
+                    #[allow(clippy::cast_possible_wrap)]
                     let distance = at as i64 - to as i64;
                     u8::try_from(distance).map_err(|_| TextError::JumpRange {
                         line: p.line,

@@ -69,6 +69,9 @@ impl I2cDev {
 }
 
 impl I2cBus for I2cDev {
+    // check_transfer bounds a transfer to 16 messages of at most 255 bytes, so the lengths
+    // and the count fit the kernel's u16/u32 fields.
+    #[allow(clippy::cast_possible_truncation)]
     fn transfer(&mut self, addr: u8, msgs: &mut [I2cMsg<'_>]) -> Result<(), I2cError> {
         check_transfer(addr, msgs)?;
         let mut raw: Vec<RawMsg> = msgs

@@ -40,7 +40,9 @@ impl TwinBus {
     }
 }
 
-/// Encode a request (limits already checked).
+/// Encode a request (limits already checked: at most 16 messages of at most 255 bytes each,
+/// see `check_transfer`, so every count fits its byte).
+#[allow(clippy::cast_possible_truncation)]
 fn encode(addr: u8, msgs: &[I2cMsg<'_>]) -> Vec<u8> {
     let mut req = vec![msgs.len() as u8];
     for m in msgs {

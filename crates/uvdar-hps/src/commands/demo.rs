@@ -48,6 +48,8 @@ pub fn run(args: DemoArgs) -> CliResult {
             args.seconds
         )));
     }
+    // (0, 3600] s checked above: at most 216 000 frames.
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let frames = (args.seconds * 60.0).round() as u32;
     std::fs::create_dir_all(&args.out).map_err(|e| {
         CliError::failure(format!(

@@ -241,7 +241,10 @@ fn parse_frame(line: &str) -> Result<Frame, String> {
             let (rx, ry) = (x.round_ties_even(), y.round_ties_even());
             let fits = |v: f64| v.is_finite() && v.abs() <= f64::from(i32::MAX);
             if fits(rx) && fits(ry) {
-                Ok(Point::new(rx as i32, ry as i32))
+                // Integral and within i32 (checked just above).
+                #[allow(clippy::cast_possible_truncation)]
+                let point = Point::new(rx as i32, ry as i32);
+                Ok(point)
             } else {
                 Err(format!("point [{x}, {y}] is out of range"))
             }
@@ -423,11 +426,7 @@ fn bench_with<E: Engine, O: Engine>(
 
 /// Nearest-rank percentile of sorted values (0 for none).
 fn percentile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return 0.0;
-    }
-    let rank = (q * sorted.len() as f64).ceil() as usize;
-    sorted[rank.clamp(1, sorted.len()) - 1]
+    crate::stats::nearest_rank(sorted, q).unwrap_or(0.0)
 }
 
 #[cfg(test)]

@@ -266,6 +266,8 @@ impl ControlServer {
         };
         c.refill(now);
         // Whole lines only: the bucket's fraction stays for the next turn.
+        // The bucket holds 0..=LINE_BURST tokens (refill caps it, spending never goes below 0).
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let allowed = (c.tokens.floor() as usize).min(LINE_BUDGET);
         let mut budget = Budget { lines: allowed };
         // Lines left over from the last turn first.

@@ -441,6 +441,12 @@ impl<B: Backend> Daemon<B> {
 pub fn monotonic_ns() -> u64 {
     use nix::time::{clock_gettime, ClockId};
     clock_gettime(ClockId::CLOCK_MONOTONIC)
-        .map(|t| t.tv_sec() as u64 * 1_000_000_000 + t.tv_nsec() as u64)
+        // CLOCK_MONOTONIC is never negative (time_t is 32 bits on the board, hence the widening).
+        .map(|t| {
+            // time_t and c_long are i32 on armv7, i64 on the host.
+            #[allow(clippy::useless_conversion)]
+            let (s, ns) = (i64::from(t.tv_sec()), i64::from(t.tv_nsec()));
+            u64::try_from(s * 1_000_000_000 + ns).unwrap_or(0)
+        })
         .unwrap_or(0)
 }

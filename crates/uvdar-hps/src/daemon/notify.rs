@@ -31,7 +31,7 @@ impl Notifier {
         let watchdog = sd_notify::watchdog_enabled();
         if let Some(w) = watchdog {
             tracing::info!(
-                interval_ms = w.as_millis() as u64,
+                interval_ms = u64::try_from(w.as_millis()).unwrap_or(u64::MAX),
                 "systemd watchdog enabled"
             );
         }

@@ -165,7 +165,11 @@ impl FrameDma {
             .map(
                 "the DMA-330 register frame",
                 map::DMA330_SECURE.base,
-                map::DMA330_SECURE.size as usize,
+                usize::try_from(map::DMA330_SECURE.size).map_err(|_| {
+                    FrameDmaError::Program(
+                        "the DMA-330 frame does not fit the address space".into(),
+                    )
+                })?,
             )
             .map_err(FrameDmaError::Map)?;
         let driver = Driver::probe(regs)?;

@@ -34,7 +34,10 @@ pub(super) fn format_g17(v: f64) -> String {
         let sign = if exp < 0 { '-' } else { '+' };
         format!("{}e{sign}{:02}", strip(mantissa), exp.abs())
     } else {
-        strip(&format!("{v:.*}", (16 - exp) as usize))
+        // exp is within -4..17 here, so 16 - exp is 0..=20.
+        #[allow(clippy::cast_sign_loss)]
+        let decimals = (16 - exp) as usize;
+        strip(&format!("{v:.*}", decimals))
     }
 }
 
