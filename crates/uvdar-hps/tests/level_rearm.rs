@@ -11,14 +11,13 @@ mod common;
 #[cfg(test)]
 mod tests {
     use std::path::Path;
-    use std::process::{Command, Stdio};
     use std::time::{Duration, Instant};
 
     use nix::sys::signal::{kill, Signal};
     use nix::unistd::Pid;
     use uvdar_irq::IrqDevice;
 
-    use crate::common::{binary, devroot_daemon, wait_for_state, Reap};
+    use crate::common::{devroot_daemon, twin_process, wait_for_state};
 
     /// The masked flags of the twin's lines, from a fresh connection's line table.
     fn masked(devroot: &Path) -> Vec<(String, bool)> {
@@ -38,20 +37,7 @@ mod tests {
     fn a_daemon_killed_between_a_record_and_its_re_arm_is_followed_by_one_that_runs() {
         let dir = tempfile::tempdir().unwrap();
         let devroot = dir.path().join("dev");
-        let _twin = Reap(
-            Command::new(binary())
-                .args(["twin", "--devroot"])
-                .arg(&devroot)
-                .stdout(Stdio::null())
-                .stderr(Stdio::null())
-                .spawn()
-                .unwrap(),
-        );
-        let deadline = Instant::now() + Duration::from_secs(20);
-        while !devroot.join("uvdar-irq.sock").exists() {
-            assert!(Instant::now() < deadline, "the twin made no devroot");
-            std::thread::sleep(Duration::from_millis(50));
-        }
+        let _twin = twin_process(&devroot);
         let socket = dir.path().join("c.sock");
         let mut first = devroot_daemon(&devroot, dir.path(), &socket);
         wait_for_state(&socket, "running", Duration::from_secs(20));

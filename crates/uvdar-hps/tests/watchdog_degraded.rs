@@ -17,7 +17,7 @@ mod tests {
     use nix::sys::signal::{kill, Signal};
     use nix::unistd::Pid;
 
-    use crate::common::{binary, wait_for_state, Reap};
+    use crate::common::{binary, twin_process, wait_for_state, Reap};
 
     fn state(socket: &Path) -> String {
         let o = Command::new(binary())
@@ -48,20 +48,7 @@ mod tests {
     fn a_stalled_fpga_stops_the_watchdog_and_degrades_until_frames_return() {
         let dir = tempfile::tempdir().unwrap();
         let devroot = dir.path().join("dev");
-        let twin = Reap(
-            Command::new(binary())
-                .args(["twin", "--devroot"])
-                .arg(&devroot)
-                .stdout(Stdio::null())
-                .stderr(Stdio::null())
-                .spawn()
-                .unwrap(),
-        );
-        let deadline = Instant::now() + Duration::from_secs(20);
-        while !devroot.join("uvdar-irq.sock").exists() {
-            assert!(Instant::now() < deadline, "the twin made no devroot");
-            std::thread::sleep(Duration::from_millis(50));
-        }
+        let twin = twin_process(&devroot);
         let notify = dir.path().join("notify.sock");
         let sd = UnixDatagram::bind(&notify).unwrap();
         sd.set_read_timeout(Some(Duration::from_millis(100)))
