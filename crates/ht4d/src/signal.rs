@@ -68,9 +68,25 @@ impl Retriever {
             let tf = t as f64;
             let rmin = (tables.cot_set_min[pi] * tf).floor() - 1.0;
             let rmax = (tables.cot_set_max[pi] * tf).ceil() + 1.0;
+            // Squared distances that surely round outside [rmin, rmax]: the square root is
+            // correctly rounded, hence monotonic and exact at the integers `rmax + 1` and
+            // `rmin − 1`, so these points would fail the test below. Most points are far from
+            // the origin, and this skips their square root and rounding (a library call on
+            // the Cortex-A9). NaN bounds skip nothing.
+            let far2 = (rmax + 1.0) * (rmax + 1.0);
+            let near2 = if rmin >= 1.0 {
+                (rmin - 1.0) * (rmin - 1.0)
+            } else {
+                -1.0
+            };
             for p in frame {
                 let (dx, dy) = (p.x - origin.x, p.y - origin.y);
-                let r = (f64::from(dx) * f64::from(dx) + f64::from(dy) * f64::from(dy)).sqrt();
+                // Exact in f64: points lie inside the image (sides at most 16 384).
+                let d2 = f64::from(dx) * f64::from(dx) + f64::from(dy) * f64::from(dy);
+                if d2 > far2 || d2 < near2 {
+                    continue;
+                }
+                let r = d2.sqrt();
                 let rr = r.round();
                 if rr < rmin || rr > rmax {
                     continue;

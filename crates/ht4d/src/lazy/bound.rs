@@ -115,6 +115,8 @@ pub(crate) struct BlockBound {
     row: RowCounters,
     pending: Vec<Pending>,
     active: Vec<Pending>,
+    /// The parent block row's hot columns as ranges `c..c_end` (scratch of `hot_blocks`).
+    ranges: Vec<(i32, i32)>,
 }
 
 impl BlockBound {
@@ -198,6 +200,7 @@ impl BlockBound {
             },
             pending: Vec::new(),
             active: Vec::new(),
+            ranges: Vec::new(),
         }
     }
 
@@ -245,6 +248,20 @@ impl BlockBound {
                 out.start[by as usize + 1] = out.xs.len() as u32;
                 continue;
             }
+            if let Some(cols) = parents {
+                // Adjacent hot parent columns as ranges `c..c_end`, once per block row.
+                self.ranges.clear();
+                let mut i = 0;
+                while let Some(&c) = cols.get(i) {
+                    let mut c_end = c + 1;
+                    i += 1;
+                    while cols.get(i) == Some(&c_end) {
+                        c_end += 1;
+                        i += 1;
+                    }
+                    self.ranges.push((c as i32, c_end as i32));
+                }
+            }
             let (mut lo, mut hi) = (i32::MAX, i32::MIN);
             // Expired runs leave here, not in a pass of their own (the order of the active
             // runs does not change any count).
@@ -271,30 +288,20 @@ impl BlockBound {
                         hi = hi.max(to);
                         self.row.add_words(run, p.base, from, to, hit_k);
                     }
-                    Some(parent_cols) => {
-                        // Parent column c covers this pass's blocks c << ratio up to
-                        // (c + 1) << ratio, i.e. the run's columns from (c << ratio) − own.
-                        let (Some(&c0), Some(&c1)) = (parent_cols.first(), parent_cols.last())
-                        else {
-                            continue;
-                        };
-                        if to < c0 as i32 * parent_words || from >= (c1 as i32 + 1) * parent_words {
-                            continue;
-                        }
+                    Some(_) => {
                         let rc = self.cols[row];
+                        // The run's block columns, in this pass's block units.
                         let own = p.base >> self.word_shift;
-                        // Adjacent hot columns make one slice of the run.
-                        let mut i = 0;
-                        while i < parent_cols.len() {
-                            let c = parent_cols[i] as i32;
-                            let mut c_end = c + 1;
-                            i += 1;
-                            while parent_cols.get(i) == Some(&(c_end as u32)) {
-                                c_end += 1;
-                                i += 1;
+                        let (r0, r1) = (own + rc.bdx0, own + rc.bdx0 + rc.count as i32);
+                        for &(c, c_end) in &self.ranges {
+                            if (c_end << ratio) <= r0 {
+                                continue;
                             }
-                            let j0 = ((c << ratio) - own - rc.bdx0).clamp(0, rc.count as i32);
-                            let j1 = ((c_end << ratio) - own - rc.bdx0).clamp(0, rc.count as i32);
+                            if (c << ratio) >= r1 {
+                                break;
+                            }
+                            let j0 = ((c << ratio) - r0).clamp(0, rc.count as i32);
+                            let j1 = ((c_end << ratio) - r0).clamp(0, rc.count as i32);
                             if j0 == j1 {
                                 continue;
                             }
@@ -316,10 +323,10 @@ impl BlockBound {
             match parents {
                 None if lo <= hi => self.row.counters[lo as usize..=hi as usize].fill(0),
                 None => {}
-                Some(cols) => {
-                    for &c in cols {
-                        let start = (c as i32 * parent_words) as usize;
-                        let end = (start + parent_words as usize).min(lim as usize);
+                Some(_) => {
+                    for &(c, c_end) in &self.ranges {
+                        let start = (c * parent_words) as usize;
+                        let end = ((c_end * parent_words).min(lim)) as usize;
                         self.row.counters[start..end].fill(0);
                     }
                 }
@@ -363,6 +370,7 @@ impl BlockBound {
             + self.adds.capacity() * size_of::<Add>()
             + self.row.heap_bytes()
             + (self.pending.capacity() + self.active.capacity()) * size_of::<Pending>()
+            + self.ranges.capacity() * 8
     }
 }
 
