@@ -386,6 +386,7 @@ struct RowCounters {
 impl RowCounters {
     /// Add the words `from..=to` (absolute word indices) of `run` placed at `base`, and record
     /// the blocks where a bin reaches the threshold.
+    #[inline(always)]
     fn add_words(&mut self, run: &[Add], base: i32, from: i32, to: i32, hit_k: u32) {
         let (l, r) = if base + run[0].off == from && base + run[run.len() - 1].off == to {
             (0, run.len())
@@ -399,7 +400,9 @@ impl RowCounters {
     }
 
     /// Add every word of `run` placed at `base` (all within the block row), and record the
-    /// blocks where a bin reaches the threshold.
+    /// blocks where a bin reaches the threshold. Inlined with [`RowCounters::add_words`]: they
+    /// run once per (voter, block row), thousands of times per computation.
+    #[inline(always)]
     fn add_slice(&mut self, run: &[Add], base: i32, hit_k: u32) {
         let hit = match <&mut [u32; COUNTERS]>::try_from(&mut self.counters[..]) {
             Ok(fixed) => add_run(run, base, hit_k, fixed),
