@@ -189,10 +189,13 @@ impl Bitmap {
         for (y, row) in self.bits.chunks_exact(self.words_per_row).enumerate() {
             for (k, &a) in row.iter().enumerate() {
                 let mut left = a;
-                if left != 0 {
-                    for o in others {
-                        left &= !o.bits.get(i + k).copied().unwrap_or(0);
+                // Most pixels are touched again by the next computation (the first of
+                // `others` in the leavers' ring): stop as soon as none is left.
+                for o in others {
+                    if left == 0 {
+                        break;
                     }
+                    left &= !o.bits.get(i + k).copied().unwrap_or(0);
                 }
                 while left != 0 {
                     f((k * 32 + left.trailing_zeros() as usize) as i32, y as i32);
