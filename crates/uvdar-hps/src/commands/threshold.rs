@@ -5,7 +5,7 @@ use serde_json::{json, Value};
 
 use super::common::{ControlArgs, TIMEOUT};
 use crate::error::{CliError, CliResult};
-use crate::thresholds::Thresholds;
+use fpga_regs::Thresholds;
 
 /// Arguments of `uvdar-hps threshold`.
 #[derive(Debug, clap::Args)]
@@ -45,12 +45,16 @@ pub enum ThresholdAction {
 }
 
 fn print(v: &Value, as_json: bool) -> CliResult {
-    let t: Thresholds = serde_json::from_value(v.clone())
-        .map_err(|e| CliError::failure(format!("malformed thresholds from the daemon: {e}")))?;
+    let t: Thresholds = serde_json::from_value(v.clone()).map_err(|e| {
+        CliError::failure(format!(
+            "malformed thresholds from the daemon: {e}",
+            e = crate::error::chain(&e)
+        ))
+    })?;
     if as_json {
         super::common::print_json(v)?;
     } else {
-        println!("marker {} diff {} sun {}", t.marker(), t.diff(), t.sun());
+        println!("marker {} diff {} sun {}", t.marker, t.diff, t.sun);
     }
     Ok(())
 }
