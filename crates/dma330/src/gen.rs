@@ -76,6 +76,19 @@ fn ldst(b: &mut ProgramBuilder, barrier: bool) -> Result<(), AsmError> {
     Ok(())
 }
 
+/// `DMAMOV SAR, src; DMAMOV DAR, dst`: where a transfer starts.
+pub fn set_addresses(b: &mut ProgramBuilder, src: u32, dst: u32) -> Result<(), AsmError> {
+    b.push(Insn::Mov {
+        reg: MovReg::Sar,
+        imm: src,
+    })?;
+    b.push(Insn::Mov {
+        reg: MovReg::Dar,
+        imm: dst,
+    })?;
+    Ok(())
+}
+
 /// Append the epilogue: `DMAWMB; DMASEV e` if an event is requested, then `DMAEND`.
 pub fn finish_with_event(b: &mut ProgramBuilder, event: Option<Event>) -> Result<(), AsmError> {
     if let Some(event) = event {
@@ -104,14 +117,7 @@ pub fn emit_copy(
 ) -> Result<(), AsmError> {
     check_range(src, len)?;
     check_range(dst, len)?;
-    b.push(Insn::Mov {
-        reg: MovReg::Sar,
-        imm: src,
-    })?;
-    b.push(Insn::Mov {
-        reg: MovReg::Dar,
-        imm: dst,
-    })?;
+    set_addresses(b, src, dst)?;
     let mut beat = opts.max_beat.min(BeatSize::B8);
     while beat > BeatSize::B1 && (src ^ dst) % beat.bytes() != 0 {
         beat = BeatSize::from_bytes(beat.bytes() / 2)?;
@@ -198,14 +204,7 @@ pub fn periph_transfer(
         PeriphDirection::ToPeriph => (mem_addr, periph_addr, true),
     };
     let mut b = ProgramBuilder::new();
-    b.push(Insn::Mov {
-        reg: MovReg::Sar,
-        imm: src,
-    })?;
-    b.push(Insn::Mov {
-        reg: MovReg::Dar,
-        imm: dst,
-    })?;
+    set_addresses(&mut b, src, dst)?;
     let ccr = opts.ccr(beat, opts.burst_len, src_inc, !src_inc)?;
     b.push(Insn::Mov {
         reg: MovReg::Ccr,

@@ -142,7 +142,6 @@ impl DmaModel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::sync::Arc;
 
     struct Fixture {
         dir: std::path::PathBuf,
@@ -153,18 +152,10 @@ mod tests {
     const PROGRAM: u64 = 0x1000;
 
     fn fixture(tag: &str) -> Fixture {
-        let dir = std::env::temp_dir().join(format!("twin-dmac-{tag}-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("mem");
-        let file = std::fs::OpenOptions::new()
-            .read(true)
-            .write(true)
-            .create(true)
-            .truncate(true)
-            .open(&path)
-            .unwrap();
-        file.set_len(crate::devroot::MEM_SIZE).unwrap();
-        let mem = PhysMem::new(Arc::new(file), &path, &[]).unwrap();
+        let (path, file) =
+            crate::physmem::tests::temp_mem_file(&format!("dmac-{tag}"), crate::devroot::MEM_SIZE);
+        let dir = path.parent().unwrap().to_path_buf();
+        let mem = PhysMem::new(file, &path, &[]).unwrap();
         // DMASEV 0; DMAEND: the completion of a (trivial) copy.
         mem.write(PROGRAM, &[0x34, 0x00, 0x00, 0x00]).unwrap();
         let open = || {

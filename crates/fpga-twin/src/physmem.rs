@@ -131,12 +131,12 @@ impl Memory for PhysMem {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    #[test]
-    fn mapped_and_file_paths_agree_for_unaligned_accesses() {
-        let dir = std::env::temp_dir().join(format!("twin-physmem-{}", std::process::id()));
+    /// A fresh sparse memory file of `len` bytes for a test (`tag` keeps tests apart).
+    pub(crate) fn temp_mem_file(tag: &str, len: u64) -> (std::path::PathBuf, Arc<File>) {
+        let dir = std::env::temp_dir().join(format!("twin-{tag}-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("mem");
         let file = std::fs::OpenOptions::new()
@@ -146,8 +146,14 @@ mod tests {
             .truncate(true)
             .open(&path)
             .unwrap();
-        file.set_len(0x3100_0000).unwrap();
-        let file = Arc::new(file);
+        file.set_len(len).unwrap();
+        (path, Arc::new(file))
+    }
+
+    #[test]
+    fn mapped_and_file_paths_agree_for_unaligned_accesses() {
+        let (path, file) = temp_mem_file("physmem", 0x3100_0000);
+        let dir = path.parent().unwrap().to_path_buf();
         let mapped = PhysMem::new(file.clone(), &path, &[(0x3000_0000, 0x1000)]).unwrap();
         let plain = PhysMem::new(file, &path, &[]).unwrap();
         mapped.write(0x3000_0001, &[1, 2, 3, 4, 5]).unwrap();
