@@ -117,6 +117,18 @@ impl Devroot {
         Ok((dev, file))
     }
 
+    /// A device root that only holds sockets (guest mode: the camera's I²C socket), created
+    /// if missing; no `mem` and no u-dma-buf attributes.
+    pub fn sockets_only(root: &Path) -> Result<Self, DevrootError> {
+        std::fs::create_dir_all(root).map_err(|source| DevrootError::Create {
+            path: root.to_owned(),
+            source,
+        })?;
+        Ok(Self {
+            root: root.to_owned(),
+        })
+    }
+
     /// The directory.
     pub fn root(&self) -> &Path {
         &self.root

@@ -14,6 +14,8 @@
 //! - [`devroot`], [`regfile`], [`physmem`], [`dmac`], [`irq`]: the device root, the register
 //!   block in passive memory, bulk memory, the DMA-330 model and the interrupt endpoint;
 //! - [`sensor`]: the MT9V034 camera's registers behind `DEVROOT/i2c-1.sock`;
+//! - [`guest`]: guest mode, the twin as the FPGA behind the real kernel module in a QEMU
+//!   guest ([`Twin::start_guest`]);
 //! - [`engine`] and [`twin`]: the frame pipeline and the running twin ([`Twin::start`] →
 //!   [`TwinHandle`]) with ground truth and [`faults`] hooks.
 //!
@@ -36,6 +38,7 @@ pub mod dmac;
 pub mod engine;
 pub mod faults;
 pub mod frame;
+pub mod guest;
 pub mod irq;
 mod layout;
 pub mod physmem;

@@ -20,11 +20,14 @@ use fpga_regs::{map, Caching, MapError, MmioRegion};
 /// DE10-Nano SDRAM: 1 GiB at physical 0.
 pub const DDR_SIZE: u64 = 1 << 30;
 
-/// The backed ranges of physical memory, over the shared `mem` file.
+/// The backed ranges of physical memory, over the shared `mem` file (or, in guest mode, over
+/// mapped windows only).
 #[derive(Debug, Clone)]
 pub struct PhysMem {
-    file: Arc<File>,
-    windows: Arc<Vec<MmioRegion>>,
+    /// `DEVROOT/mem` for the ranges no window maps; `None` in guest mode (no fallback).
+    file: Option<Arc<File>>,
+    /// Mapped windows and the physical address of each one's byte 0.
+    windows: Arc<Vec<(u64, MmioRegion)>>,
 }
 
 impl PhysMem {
@@ -33,12 +36,25 @@ impl PhysMem {
     pub fn new(file: Arc<File>, path: &Path, mapped: &[(u64, usize)]) -> Result<Self, MapError> {
         let windows = mapped
             .iter()
-            .map(|&(base, len)| MmioRegion::open_with(path, base, len, Caching::Cached))
+            .map(|&(base, len)| {
+                MmioRegion::open_with(path, base, len, Caching::Cached).map(|w| (base, w))
+            })
             .collect::<Result<Vec<_>, _>>()?;
         Ok(Self {
-            file,
+            file: Some(file),
             windows: Arc::new(windows),
         })
+    }
+
+    /// Physical memory made of mapped windows only, each `(phys, region)` standing for the
+    /// physical range `[phys, phys + region length)` whatever the region's file offset (guest
+    /// mode: the module's windows at their physical addresses, the u-dma-buf stand-in file
+    /// from offset 0). An access no window holds fails like an AXI decode error.
+    pub fn from_windows(windows: Vec<(u64, MmioRegion)>) -> Self {
+        Self {
+            file: None,
+            windows: Arc::new(windows),
+        }
     }
 
     /// Whether `[addr, addr + len)` lies in DDR or in the frame BRAM.
@@ -50,8 +66,8 @@ impl PhysMem {
 
     /// The mapped window holding `[addr, addr + len)` and the offset of `addr` in it.
     fn window(&self, addr: u64, len: usize) -> Option<(&MmioRegion, usize)> {
-        self.windows.iter().find_map(|w| {
-            let off = usize::try_from(addr.checked_sub(w.phys_offset())?).ok()?;
+        self.windows.iter().find_map(|(phys, w)| {
+            let off = usize::try_from(addr.checked_sub(*phys)?).ok()?;
             (off.checked_add(len)? <= w_len(w)).then_some((w, off))
         })
     }
@@ -72,7 +88,7 @@ impl PhysMem {
                 return Ok(());
             }
         }
-        self.file.read_exact_at(buf, addr)
+        self.file()?.read_exact_at(buf, addr)
     }
 
     /// Write bytes at a physical address.
@@ -91,7 +107,17 @@ impl PhysMem {
                 return w.write_bytes(lo, &tmp).map_err(bus_err);
             }
         }
-        self.file.write_all_at(data, addr)
+        self.file()?.write_all_at(data, addr)
+    }
+
+    /// The fallback file, or the error of an access outside every window in guest mode.
+    fn file(&self) -> std::io::Result<&File> {
+        self.file.as_deref().ok_or_else(|| {
+            std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                "no mapped window holds this range",
+            )
+        })
     }
 
     fn check(&self, addr: u64, len: usize) -> std::io::Result<()> {
@@ -163,6 +189,29 @@ mod tests {
         plain.read(0x3000_2001, &mut b[..1]).unwrap();
         assert_eq!(b[0], 7);
         assert!(mapped.write(0xFF20_0000, &[1]).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn guest_windows_translate_physical_addresses_and_nothing_else_is_backed() {
+        let dir = std::env::temp_dir().join(format!("twin-physmem-g-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("udmabuf0");
+        std::fs::write(&path, vec![0u8; 0x2000]).unwrap();
+        // The u-dma-buf stand-in: file offset 0 is physical 0x3000_0000.
+        let ub = MmioRegion::open_with(&path, 0, 0x2000, Caching::Cached).unwrap();
+        let mem = PhysMem::from_windows(vec![(0x3000_0000, ub)]);
+        mem.write(0x3000_0011, &[1, 2, 3]).unwrap();
+        mem.write(0x3000_1ffc, &[9; 4]).unwrap();
+        let on_disk = std::fs::read(&path).unwrap();
+        assert_eq!(&on_disk[0x10..0x15], &[0, 1, 2, 3, 0]);
+        assert_eq!(&on_disk[0x1ffc..], &[9; 4]);
+        let mut b = [0u8; 2];
+        mem.read(0x3000_0012, &mut b).unwrap();
+        assert_eq!(b, [2, 3]);
+        // DDR but outside every window: no file to fall back on.
+        assert!(mem.read(0x3000_2000, &mut b).is_err());
+        assert!(mem.write(0x2fff_fffe, &[1, 2, 3, 4]).is_err());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

@@ -12,7 +12,8 @@ use fpga_regs::regmap;
 use crate::dmac::DmaModel;
 use crate::engine::{Pipeline, TickReport};
 use crate::faults::{Faults, IrqFate};
-use crate::irq::{IrqLine, IrqServer};
+use crate::guest::GicSink;
+use crate::irq::{IrqLine, IrqServer, IrqStats};
 use crate::scene::FrameTruth;
 use crate::source::FrameSource;
 use crate::twin::{Clock, TwinError, TwinStats};
@@ -29,11 +30,54 @@ pub(crate) struct Shared {
     pub(crate) failed: Option<String>,
 }
 
+/// Where the model's interrupts go.
+#[derive(Debug)]
+pub(crate) enum Interrupts {
+    /// The devroot's socket endpoint, which also plays the module (masking, seqnos).
+    Socket(IrqServer),
+    /// Guest mode: the GIC's set-pending register, the real module does the rest.
+    Gic(Box<GicSink>),
+}
+
+impl Interrupts {
+    fn take_rearms(&mut self) -> u32 {
+        match self {
+            Interrupts::Socket(s) => s.take_rearms(),
+            // The module unmasks on the daemon's ENABLE itself.
+            Interrupts::Gic(_) => 0,
+        }
+    }
+
+    fn is_masked(&mut self, line: IrqLine) -> bool {
+        match self {
+            Interrupts::Socket(s) => s.is_masked(line),
+            Interrupts::Gic(g) => g.is_masked(line),
+        }
+    }
+
+    fn raise(&mut self, line: IrqLine, lose: bool) {
+        match self {
+            Interrupts::Socket(s) => {
+                s.raise(line, lose);
+            }
+            // A record cannot be lost on the way through a real GIC: `lose` does not apply.
+            Interrupts::Gic(g) => g.raise(line),
+        }
+    }
+
+    fn stats(&self) -> IrqStats {
+        match self {
+            Interrupts::Socket(s) => s.stats(),
+            Interrupts::Gic(g) => g.stats(),
+        }
+    }
+}
+
 /// The model thread's state.
 pub(crate) struct Core {
     pub(crate) pipeline: Pipeline,
     pub(crate) dma: DmaModel,
-    pub(crate) irq: IrqServer,
+    pub(crate) irq: Interrupts,
     pub(crate) source: FrameSource,
     pub(crate) clock: Clock,
     pub(crate) poll: Duration,

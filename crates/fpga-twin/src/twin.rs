@@ -16,10 +16,11 @@ use crate::devroot::{Devroot, DevrootError};
 use crate::dmac::DmaModel;
 use crate::engine::{EngineError, Pipeline, TickReport};
 use crate::faults::Faults;
+use crate::guest::{GicSink, GuestConfig, GuestError};
 use crate::irq::{IrqServer, IrqStats};
 use crate::physmem::PhysMem;
 use crate::regfile::RegFile;
-use crate::runner::{Core, Shared};
+use crate::runner::{Core, Interrupts, Shared};
 use crate::scene::FrameTruth;
 use crate::sensor::{SensorServer, I2C_SOCKET};
 use crate::source::FrameSource;
@@ -42,6 +43,9 @@ pub enum TwinError {
     /// A register access failed while setting up.
     #[error("twin register setup failed")]
     Bus(#[from] fpga_regs::BusError),
+    /// Guest mode could not attach to the module, the GIC or the u-dma-buf stand-in.
+    #[error("cannot start the twin in guest mode")]
+    Guest(#[from] GuestError),
     /// `step` was called on a twin with a real-time clock.
     #[error("step is only available with the stepped clock")]
     NotStepped,
@@ -159,36 +163,88 @@ impl Twin {
                 source,
             }
         })?;
-        let shared = Arc::new((Mutex::new(Shared::default()), Condvar::new()));
-        let stop = Arc::new(AtomicBool::new(false));
-        let stepped = cfg.clock == Clock::Stepped;
-        let core = Core {
-            pipeline: Pipeline::new(regs, mem),
-            dma,
-            irq,
-            source: cfg.source,
-            clock: cfg.clock,
-            poll: cfg.poll_interval,
-            history: cfg.truth_history.max(1),
-            shared: shared.clone(),
-            stop: stop.clone(),
-            delayed: VecDeque::new(),
-            source_index: 0,
-            lose_next: Default::default(),
-        };
-        let thread = std::thread::Builder::new()
-            .name("fpga-twin".into())
-            .spawn(move || core.run())
-            .map_err(TwinError::Spawn)?;
-        Ok(TwinHandle {
+        launch(
+            cfg,
             devroot,
-            shared,
-            stop,
-            thread: Some(thread),
-            stepped,
+            Pipeline::new(regs, mem),
+            dma,
+            Interrupts::Socket(irq),
             sensor,
-        })
+        )
     }
+
+    /// Guest mode ([`crate::guest`]): the FPGA behind the real uvdar_irq module inside a QEMU
+    /// guest. Registers, DMAC and frame BRAM are the module's windows, DDR writes go to the
+    /// u-dma-buf stand-in file, interrupts are pended in the GIC. `cfg.devroot` only holds the
+    /// camera's I²C socket (`i2c-1.sock`); no `mem` file and no interrupt socket are made.
+    pub fn start_guest(cfg: TwinConfig, guest: &GuestConfig) -> Result<TwinHandle, TwinError> {
+        let devroot = Devroot::sockets_only(&cfg.devroot)?;
+        let map_err = |what: &'static str, path: &std::path::Path| {
+            let path = path.to_owned();
+            move |source| GuestError::Map { what, path, source }
+        };
+        let dev = &guest.device;
+        let open = |what, w: map::Window, len| {
+            MmioRegion::open_with(dev, w.base, len, fpga_regs::Caching::Uncached)
+                .map_err(map_err(what, dev))
+        };
+        let regs = RegFile::reset(open("the fpga window", map::LW_BRIDGE, 4096)?)?;
+        let dmac = open("the dmac window", map::DMA330_SECURE, 4096)?;
+        let bram = open("the bram window", map::FRAME_BRAM, map::FRAME_BYTES)?;
+        let udmabuf_len = usize::try_from(cfg.udmabuf_size).unwrap_or(usize::MAX);
+        let ub = MmioRegion::open_with(&guest.udmabuf, 0, udmabuf_len, fpga_regs::Caching::Cached)
+            .map_err(map_err("the u-dma-buf stand-in", &guest.udmabuf))?;
+        let mem = PhysMem::from_windows(vec![(cfg.udmabuf_phys, ub), (map::FRAME_BRAM.base, bram)]);
+        let dma = DmaModel::new(mem.clone(), dmac)?;
+        let irq = Interrupts::Gic(Box::new(GicSink::open(guest)?));
+        let sensor = SensorServer::start(&devroot.root().join(I2C_SOCKET)).map_err(|source| {
+            DevrootError::Create {
+                path: devroot.root().join(I2C_SOCKET),
+                source,
+            }
+        })?;
+        launch(cfg, devroot, Pipeline::new(regs, mem), dma, irq, sensor)
+    }
+}
+
+/// Start the model thread over its pieces.
+fn launch(
+    cfg: TwinConfig,
+    devroot: Devroot,
+    pipeline: Pipeline,
+    dma: DmaModel,
+    irq: Interrupts,
+    sensor: SensorServer,
+) -> Result<TwinHandle, TwinError> {
+    let shared = Arc::new((Mutex::new(Shared::default()), Condvar::new()));
+    let stop = Arc::new(AtomicBool::new(false));
+    let stepped = cfg.clock == Clock::Stepped;
+    let core = Core {
+        pipeline,
+        dma,
+        irq,
+        source: cfg.source,
+        clock: cfg.clock,
+        poll: cfg.poll_interval,
+        history: cfg.truth_history.max(1),
+        shared: shared.clone(),
+        stop: stop.clone(),
+        delayed: VecDeque::new(),
+        source_index: 0,
+        lose_next: Default::default(),
+    };
+    let thread = std::thread::Builder::new()
+        .name("fpga-twin".into())
+        .spawn(move || core.run())
+        .map_err(TwinError::Spawn)?;
+    Ok(TwinHandle {
+        devroot,
+        shared,
+        stop,
+        thread: Some(thread),
+        stepped,
+        sensor,
+    })
 }
 
 impl TwinHandle {

@@ -13,6 +13,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
+use fpga_twin::guest::GuestConfig;
 use fpga_twin::{Clock, FrameSource, Scene, SceneConfig, Sequences, SunSpec, Twin, TwinConfig};
 
 use crate::error::{CliError, CliResult};
@@ -62,6 +63,24 @@ pub struct TwinArgs {
     /// Size of the u-dma-buf region in bytes.
     #[arg(long, value_name = "BYTES", default_value = "33554432", value_parser = parse_u64)]
     pub udmabuf_size: u64,
+    /// Guest mode (QEMU guest tests, run as root): be the FPGA behind the real uvdar_irq module
+    /// at this device instead of serving a devroot. Its windows are the FPGA's registers, DMAC
+    /// and frame BRAM; `--devroot` then only holds the camera's socket `i2c-1.sock`.
+    #[arg(long, value_name = "DEV", requires_all = ["guest_udmabuf", "gicd", "intid_base"])]
+    pub guest_irq: Option<PathBuf>,
+    /// Guest mode: the file standing in for the u-dma-buf (byte 0 = `--udmabuf-phys`).
+    #[arg(long, value_name = "FILE", requires = "guest_irq")]
+    pub guest_udmabuf: Option<PathBuf>,
+    /// Guest mode: physical address of the GIC distributor, mapped from `--guest-mem` to pend
+    /// the lines (`-M virt`: 0x08000000).
+    #[arg(long, value_name = "ADDR", value_parser = parse_u64, requires = "guest_irq")]
+    pub gicd: Option<u64>,
+    /// Guest mode: GIC interrupt ID of the module's line 0 (line n is this + n).
+    #[arg(long, value_name = "N", requires = "guest_irq")]
+    pub intid_base: Option<u32>,
+    /// Guest mode: physical memory device, for the GIC distributor only.
+    #[arg(long, value_name = "FILE", default_value = "/dev/mem")]
+    pub guest_mem: PathBuf,
 }
 
 /// `--sun X,Y,R`.
@@ -134,6 +153,17 @@ fn chain(e: &dyn std::error::Error) -> String {
     msg
 }
 
+/// The guest-mode settings, when `--guest-irq` is given (clap makes the others required).
+fn guest_config(args: &TwinArgs) -> Option<GuestConfig> {
+    Some(GuestConfig {
+        device: args.guest_irq.clone()?,
+        udmabuf: args.guest_udmabuf.clone()?,
+        mem: args.guest_mem.clone(),
+        gicd: args.gicd?,
+        intid_base: args.intid_base?,
+    })
+}
+
 /// Run the twin until a signal or `--frames`.
 pub fn run(args: TwinArgs) -> CliResult {
     if !(args.fps.is_finite() && args.fps > 0.0 && args.fps <= 1000.0) {
@@ -151,12 +181,32 @@ pub fn run(args: TwinArgs) -> CliResult {
     cfg.clock = Clock::RealTime { fps: args.fps };
     cfg.udmabuf_phys = args.udmabuf_phys;
     cfg.udmabuf_size = args.udmabuf_size;
-    let twin = Twin::start(cfg).map_err(|e| CliError::failure(chain(&e)))?;
-    eprintln!(
-        "uvdar-hps twin: devroot {} ready (mem, udmabuf0/, uvdar-irq.sock), {} FPS",
-        args.devroot.display(),
-        args.fps
-    );
+    let twin = match guest_config(&args) {
+        Some(g) => {
+            // Register polling at 1 ms: under TCG a tighter loop only takes CPU from the daemon.
+            cfg.poll_interval = Duration::from_millis(1);
+            let twin = Twin::start_guest(cfg, &g).map_err(|e| CliError::failure(chain(&e)))?;
+            eprintln!(
+                "uvdar-hps twin: guest mode on {} (u-dma-buf {}, GICD {:#x}, INTID {}+), camera {}/i2c-1.sock, {} FPS",
+                g.device.display(),
+                g.udmabuf.display(),
+                g.gicd,
+                g.intid_base,
+                args.devroot.display(),
+                args.fps
+            );
+            twin
+        }
+        None => {
+            let twin = Twin::start(cfg).map_err(|e| CliError::failure(chain(&e)))?;
+            eprintln!(
+                "uvdar-hps twin: devroot {} ready (mem, udmabuf0/, uvdar-irq.sock), {} FPS",
+                args.devroot.display(),
+                args.fps
+            );
+            twin
+        }
+    };
     while !stop.load(Ordering::Relaxed) {
         if let Some(why) = twin.failure() {
             return Err(CliError::failure(format!("twin stopped: {why}")));
@@ -207,6 +257,29 @@ mod tests {
             })
         );
         assert!(T::try_parse_from(["t", "--devroot", "d", "--sun", "1,2"]).is_err());
+        assert!(guest_config(&t.a).is_none(), "no guest mode unless asked");
+        // Guest mode needs all of its settings, and they mean nothing without it.
+        assert!(
+            T::try_parse_from(["t", "--devroot", "d", "--guest-irq", "/dev/uvdar-irq"]).is_err()
+        );
+        assert!(T::try_parse_from(["t", "--devroot", "d", "--gicd", "0x8000000"]).is_err());
+        let g = T::try_parse_from([
+            "t",
+            "--devroot",
+            "d",
+            "--guest-irq",
+            "/dev/uvdar-irq",
+            "--guest-udmabuf",
+            "/dev/udmabuf0",
+            "--gicd",
+            "0x08000000",
+            "--intid-base",
+            "144",
+        ])
+        .unwrap();
+        let g = guest_config(&g.a).unwrap();
+        assert_eq!((g.gicd, g.intid_base), (0x0800_0000, 144));
+        assert_eq!(g.mem, PathBuf::from("/dev/mem"));
         assert!(T::try_parse_from(["t", "--devroot", "d", "--sun", "1,2,-3"]).is_err());
         assert_eq!(t.a.udmabuf_phys, 0x2000_0000);
         assert!(T::try_parse_from(["t"]).is_err());
