@@ -82,6 +82,8 @@ pub(crate) struct Core {
     pub(crate) clock: Clock,
     pub(crate) poll: Duration,
     pub(crate) history: usize,
+    /// Least time between the end of a real-time tick and the next ([`crate::TwinConfig`]).
+    pub(crate) min_gap: Duration,
     pub(crate) shared: Arc<(Mutex<Shared>, Condvar)>,
     pub(crate) stop: Arc<AtomicBool>,
     pub(crate) delayed: VecDeque<(Instant, IrqLine)>,
@@ -139,6 +141,9 @@ impl Core {
             };
             if due {
                 self.tick()?;
+                if period.is_some() && !self.min_gap.is_zero() {
+                    next_tick = next_tick.max(Instant::now() + self.min_gap);
+                }
                 continue;
             }
             if period.is_none() {

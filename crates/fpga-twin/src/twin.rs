@@ -86,6 +86,11 @@ pub struct TwinConfig {
     pub poll_interval: Duration,
     /// Ground-truth frames kept for [`TwinHandle::truth`].
     pub truth_history: usize,
+    /// Least time from the end of one real-time tick to the start of the next (default 0).
+    /// A twin slower than its frame clock otherwise ticks back to back with one register poll
+    /// in between, before the daemon could answer the frame; guest mode under TCG sets this so
+    /// the daemon's doorbells and acknowledgements are served between frames.
+    pub min_gap: Duration,
 }
 
 impl TwinConfig {
@@ -99,6 +104,7 @@ impl TwinConfig {
             udmabuf_size: map::UDMABUF_DEFAULT.size,
             poll_interval: Duration::from_micros(200),
             truth_history: 4096,
+            min_gap: Duration::ZERO,
         }
     }
 }
@@ -227,6 +233,7 @@ fn launch(
         clock: cfg.clock,
         poll: cfg.poll_interval,
         history: cfg.truth_history.max(1),
+        min_gap: cfg.min_gap,
         shared: shared.clone(),
         stop: stop.clone(),
         delayed: VecDeque::new(),

@@ -185,6 +185,9 @@ pub fn run(args: TwinArgs) -> CliResult {
         Some(g) => {
             // Register polling at 1 ms: under TCG a tighter loop only takes CPU from the daemon.
             cfg.poll_interval = Duration::from_millis(1);
+            // A twin slower than its clock (TCG) still leaves the daemon half a second per
+            // frame to answer it, polling registers and the DMAC all the while.
+            cfg.min_gap = Duration::from_millis(500);
             let twin = Twin::start_guest(cfg, &g).map_err(|e| CliError::failure(chain(&e)))?;
             eprintln!(
                 "uvdar-hps twin: guest mode on {} (u-dma-buf {}, GICD {:#x}, INTID {}+), camera {}/i2c-1.sock, {} FPS",
