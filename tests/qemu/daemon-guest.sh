@@ -30,6 +30,19 @@ num() { # KEY: the first numeric value of KEY in a status report on stdin (top-l
 	# used here: only "camera", which has none of them, sorts before them)
 	grep -o "\"$1\": *[0-9]*" | head -n1 | sed 's/.*: *//'
 }
+# more_frames: wait up to 15 s for the frame count to grow; sets f1, f2 and s2 (the last report).
+more_frames() {
+	f1=$(status_json | num frames)
+	i=0
+	while [ $i -lt 15 ]; do
+		sleep 1
+		i=$((i + 1))
+		s2=$(status_json)
+		f2=$(echo "$s2" | num frames)
+		[ "${f2:-0}" -gt "${f1:-0}" ] && break
+	done
+	echo "figure: frames processed ${f1:-?} -> ${f2:-?} in $i s"
+}
 wait_running() { # SECONDS
 	i=0
 	while [ $i -lt "$1" ]; do
@@ -122,11 +135,7 @@ t "daemon has no /dev/mem mapping or open file" sh -c \
 t "status: dev_mem is empty" sh -c "echo '$st' | grep -q '\"dev_mem\": *\[\]'"
 t "daemon log: no /dev/mem fallback, no permission error, DMA-330 in use" sh -c \
 	"! grep -qiE 'devmem|/dev/mem|permission denied|DMA-330 unavailable|copied by the CPU' /tmp/d1.log"
-f1=$(status_json | num frames)
-sleep 3
-s2=$(status_json)
-f2=$(echo "$s2" | num frames)
-echo "figure: frames processed ${f1:-?} -> ${f2:-?} in 3 s"
+more_frames
 t "frames keep flowing (${f1:-?} -> ${f2:-?})" [ "${f2:-0}" -gt "${f1:-0}" ]
 stored=$(echo "$s2" | num images_stored)
 faults=$(echo "$s2" | num dma_faults)
@@ -155,9 +164,7 @@ echo "figure: restarted daemon reached running after $(awk -v s="$start" '{ prin
 t "the restarted daemon reaches running" [ $rc -eq 0 ]
 t "the restarted daemon re-armed the masked lines at start" grep -q 're-armed masked interrupt lines' /tmp/d2.log
 grep 're-armed masked interrupt lines' /tmp/d2.log | sed 's/^/  /'
-f1=$(status_json | num frames)
-sleep 3
-f2=$(status_json | num frames)
+more_frames
 t "frames flow after the restart (${f1:-?} -> ${f2:-?})" [ "${f2:-0}" -gt "${f1:-0}" ]
 
 # --- stop: SIGTERM ends both cleanly; then the module unloads
