@@ -195,13 +195,7 @@ fn export(file: &Path, dir: &Path, every: u64) -> CliResult {
                 pb.inc(1);
             }
             Ok(None) => {}
-            Err(e) => {
-                failure = Some(CliError::bad_data(format!(
-                    "{}: {e}",
-                    file.display(),
-                    e = crate::error::chain(&e)
-                )))
-            }
+            Err(e) => failure = Some(bad_frame(file, &e)),
         }
         Ok(())
     })
@@ -245,13 +239,7 @@ fn contact_sheet(file: &Path, out: &Path, count: u32, columns: u32) -> CliResult
             match annotate(&frame) {
                 Ok(Some(img)) => thumbs.push(half(&img)),
                 Ok(None) => {}
-                Err(e) => {
-                    failure = Some(CliError::bad_data(format!(
-                        "{}: {e}",
-                        file.display(),
-                        e = crate::error::chain(&e)
-                    )))
-                }
+                Err(e) => failure = Some(bad_frame(file, &e)),
             }
         }
         index += 1;
@@ -328,4 +316,8 @@ fn recover_cmd(broken: &Path, fixed: &Path) -> CliResult {
         println!("dropped the last {lost} bytes: {why}");
     }
     Ok(())
+}
+/// A frame of `file` that cannot be drawn: bad data, named by the file.
+fn bad_frame(file: &Path, e: &dyn std::error::Error) -> CliError {
+    CliError::bad_data(format!("{}: {}", file.display(), crate::error::chain(e)))
 }
