@@ -2,7 +2,8 @@
 # SPDX-License-Identifier: MIT OR Apache-2.0
 # Build QEMU's instruction-counting TCG plugin (libinsn.so) from Debian's qemu source, matching
 # the installed qemu-user (Debian ships no plugin binaries; docs qemu-lab §8). Only the plugin
-# header and tests/plugin are extracted. Idempotent: does nothing once the plugin exists.
+# header and tests/plugin are extracted. Idempotent: does nothing once the plugins exist and are
+# newer than their sources.
 # Also builds crates/ht4d/tools/insn-marks.c (instruction counts at marker syscalls) against the
 # same header, and scripts/setup.d/insn-threads.c (instructions per guest thread, sampled on a
 # clock: scripts/measure-board-budget).
@@ -12,7 +13,10 @@ set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 LAB=${UVDAR_LAB:-$ROOT/.lab}
 OUT=$LAB/insn-plugin
-if [[ -f $OUT/libinsn.so && -f $OUT/libinsn-marks.so && -f $OUT/libinsn-threads.so ]]; then
+# Up to date when every plugin exists and is newer than its source (a changed plugin source,
+# e.g. after a merge, rebuilds them).
+if [[ -f $OUT/libinsn.so && $OUT/libinsn-marks.so -nt $ROOT/crates/ht4d/tools/insn-marks.c &&
+    $OUT/libinsn-threads.so -nt $ROOT/scripts/setup.d/insn-threads.c ]]; then
     echo "insn-plugin: $OUT/libinsn.so, libinsn-marks.so and libinsn-threads.so present"
     exit 0
 fi

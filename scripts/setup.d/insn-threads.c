@@ -13,8 +13,15 @@
  * and when a vCPU exits (its index may be reused by a later thread) and at exit one line per
  * thread:
  *     thread <vcpu> <name> <instructions>
+ * When a vCPU starts and whenever its thread is named, in time order with the other lines:
+ *     name <CLOCK_MONOTONIC ns> <vcpu> <name>
+ * At every marker syscall (getppid(2) by default: the daemon makes one at the start of each
+ * frame's work; nothing else in it calls getppid) it writes, at once, the counters of every
+ * live vCPU, so a reader can cut exact per-frame windows:
+ *     mark <CLOCK_MONOTONIC ns> <vcpu that marked> <vcpu>:<instructions so far> ...
  *
- * Arguments: out=<file> (required), period_us=<sampling period, default 1000>.
+ * Arguments: out=<file> (required), period_us=<sampling period, default 1000>,
+ * marker=<syscall number, default 64 (getppid on 32-bit ARM EABI); -1 = no marks>.
  */
 #define _GNU_SOURCE
 #include <glib.h>
@@ -40,8 +47,10 @@ static FILE *out;
 static long period_us = 1000;
 static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
 static volatile int stopping;
+static uint64_t monotonic_ns(void);
 static pthread_t sampler;
 static struct timespec start;
+static int64_t marker = 64;
 
 static void tb_exec(unsigned int vcpu, void *udata)
 {
@@ -71,6 +80,9 @@ static void set_name_from_proc(unsigned int vcpu)
         buf[strcspn(buf, "\n ")] = 0;
         pthread_mutex_lock(&lock);
         snprintf(names[vcpu], sizeof names[vcpu], "%s", buf);
+        if (out != NULL) {
+            fprintf(out, "name %" PRIu64 " %u %s\n", monotonic_ns(), vcpu, names[vcpu]);
+        }
         pthread_mutex_unlock(&lock);
     }
     fclose(f);
@@ -86,6 +98,30 @@ static void on_syscall_ret(qemu_plugin_id_t id, unsigned int vcpu, int64_t num, 
     }
 }
 
+/* Marker syscall, on entry: one line with every live vCPU's counter (the marking vCPU's
+ * counter includes its translation block up to the syscall). */
+static void on_syscall(qemu_plugin_id_t id, unsigned int vcpu, int64_t num, uint64_t a1,
+                       uint64_t a2, uint64_t a3, uint64_t a4, uint64_t a5, uint64_t a6,
+                       uint64_t a7, uint64_t a8)
+{
+    (void)id;
+    (void)a1, (void)a2, (void)a3, (void)a4, (void)a5, (void)a6, (void)a7, (void)a8;
+    if (num != marker || out == NULL) {
+        return;
+    }
+    pthread_mutex_lock(&lock);
+    if (out != NULL) {
+        fprintf(out, "mark %" PRIu64 " %u", monotonic_ns(), vcpu);
+        for (unsigned int i = 0; i < MAX_VCPUS; i++) {
+            if (live[i]) {
+                fprintf(out, " %u:%" PRIu64, i, counts[i]);
+            }
+        }
+        fputc('\n', out);
+    }
+    pthread_mutex_unlock(&lock);
+}
+
 static void vcpu_init(qemu_plugin_id_t id, unsigned int vcpu)
 {
     if (vcpu >= MAX_VCPUS) {
@@ -95,6 +131,9 @@ static void vcpu_init(qemu_plugin_id_t id, unsigned int vcpu)
     counts[vcpu] = 0;
     live[vcpu] = 1;
     snprintf(names[vcpu], sizeof names[vcpu], vcpu == 0 ? "main" : "thread%u", vcpu);
+    if (out != NULL) {
+        fprintf(out, "name %" PRIu64 " %u %s\n", monotonic_ns(), vcpu, names[vcpu]);
+    }
     pthread_mutex_unlock(&lock);
 }
 
@@ -171,6 +210,8 @@ QEMU_PLUGIN_EXPORT int qemu_plugin_install(qemu_plugin_id_t id, const qemu_info_
             path = argv[i] + 4;
         } else if (strncmp(argv[i], "period_us=", 10) == 0) {
             period_us = strtol(argv[i] + 10, NULL, 10);
+        } else if (strncmp(argv[i], "marker=", 7) == 0) {
+            marker = strtoll(argv[i] + 7, NULL, 10);
         } else {
             fprintf(stderr, "insn-threads: unknown option %s\n", argv[i]);
             return -1;
@@ -190,6 +231,7 @@ QEMU_PLUGIN_EXPORT int qemu_plugin_install(qemu_plugin_id_t id, const qemu_info_
     qemu_plugin_register_vcpu_exit_cb(id, vcpu_exit);
     qemu_plugin_register_vcpu_tb_trans_cb(id, tb_trans);
     qemu_plugin_register_vcpu_syscall_ret_cb(id, on_syscall_ret);
+    qemu_plugin_register_vcpu_syscall_cb(id, on_syscall);
     qemu_plugin_register_atexit_cb(id, at_exit_report, NULL);
     if (pthread_create(&sampler, NULL, sample_loop, NULL) != 0) {
         fprintf(stderr, "insn-threads: cannot start the sampler\n");

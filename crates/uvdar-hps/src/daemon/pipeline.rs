@@ -201,6 +201,7 @@ impl Pipeline {
     }
 
     fn on_frame(&mut self, f: HwFrame, images: &dyn ImageSource, now: Instant) {
+        frame_marker();
         let d = f.detections;
         if let Some(prev) = self.last_det_frame {
             let gap = d.frame.wrapping_sub(prev);
@@ -404,6 +405,16 @@ impl Pipeline {
     pub fn uptime(&self, now: Instant) -> f64 {
         now.duration_since(self.started).as_secs_f64()
     }
+}
+
+/// The per-frame marker: one `getppid(2)` at the start of every frame's work on the loop's
+/// thread. `scripts/measure-board-budget`'s QEMU plugin (`scripts/setup.d/insn-threads.c`) cuts
+/// its per-frame windows at these calls, so each window holds exactly one frame. Always on: one
+/// syscall without side effects per frame (about a microsecond on the A9, under 0.01 % of a core
+/// at 60 FPS); nothing else in the daemon calls `getppid`.
+#[inline(never)]
+fn frame_marker() {
+    std::hint::black_box(std::os::unix::process::parent_id());
 }
 
 #[cfg(test)]
