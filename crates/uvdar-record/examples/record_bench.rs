@@ -3,7 +3,8 @@
 //!
 //! ```text
 //! cargo run --release -p uvdar-record --example record_bench -- [--frames N]
-//!     [--compression lz4|zstd|none] [--image-every K] [--dir DIR]
+//!     [--compression lz4|zstd|none] [--lz4-acceleration A] [--no-crc] [--image-every K]
+//!     [--dir DIR]
 //! ```
 //! Frames (three drones × three LEDs, reflections, sensor noise; fpga-twin's scene generator)
 //! are rendered before timing starts; the timed part is `RecordingWriter::write_frame`
@@ -34,6 +35,8 @@ const DISTINCT: u64 = 120;
 struct Args {
     frames: u64,
     compression: Compression,
+    lz4_acceleration: u32,
+    chunk_crcs: bool,
     image_every: u32,
     dir: PathBuf,
 }
@@ -42,6 +45,8 @@ fn parse() -> Result<Args, String> {
     let mut a = Args {
         frames: 600,
         compression: Compression::Lz4,
+        lz4_acceleration: 1,
+        chunk_crcs: true,
         image_every: 1,
         dir: std::env::temp_dir(),
     };
@@ -59,6 +64,12 @@ fn parse() -> Result<Args, String> {
                 let v = value()?;
                 a.compression = Compression::parse(&v).ok_or(format!("unknown compression {v}"))?;
             }
+            "--lz4-acceleration" => {
+                a.lz4_acceleration = value()?
+                    .parse()
+                    .map_err(|e| format!("--lz4-acceleration: {e}"))?
+            }
+            "--no-crc" => a.chunk_crcs = false,
             "--dir" => a.dir = PathBuf::from(value()?),
             other => return Err(format!("unknown argument {other}")),
         }
@@ -139,6 +150,8 @@ fn main() -> Result<(), String> {
     }
     let settings = WriterSettings {
         compression: args.compression,
+        lz4_acceleration: args.lz4_acceleration,
+        chunk_crcs: args.chunk_crcs,
         image_every: args.image_every,
         sync_on_flush: false,
         ..WriterSettings::default()
@@ -179,8 +192,13 @@ fn main() -> Result<(), String> {
     let raw = images * 360_960;
     let seconds = args.frames as f64 / 60.0;
     println!(
-        "compression={:?} image_every={} frames={} images={}",
-        args.compression, args.image_every, args.frames, images
+        "compression={:?} lz4_acceleration={} chunk_crcs={} image_every={} frames={} images={}",
+        args.compression,
+        args.lz4_acceleration,
+        args.chunk_crcs,
+        args.image_every,
+        args.frames,
+        images
     );
     println!(
         "write_frame_us mean={mean:.1} p50={:.1} p99={:.1} max={:.1} (wall {wall:.2} s)",

@@ -12,6 +12,9 @@ pub const MIN_CHUNK_SIZE: u64 = 1 << 20;
 /// buffer must stay small on a 1 GiB board.
 pub const MAX_CHUNK_SIZE: u64 = 4 << 20;
 
+/// Largest LZ4 acceleration accepted ([`WriterSettings::lz4_acceleration`]).
+pub const MAX_LZ4_ACCELERATION: u32 = 64;
+
 /// Chunk compression.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Compression {
@@ -48,6 +51,10 @@ impl Compression {
 pub struct WriterSettings {
     /// Chunk compression.
     pub compression: Compression,
+    /// LZ4's "fast" acceleration, 1..=[`MAX_LZ4_ACCELERATION`] (1 = liblz4's default fast mode;
+    /// higher skips ahead faster where nothing matches: less CPU, a little less compression).
+    /// Only used with [`Compression::Lz4`]; the files stay plain LZ4 frames.
+    pub lz4_acceleration: u32,
     /// Uncompressed chunk size at which a chunk is closed, [`MIN_CHUNK_SIZE`]..=[`MAX_CHUNK_SIZE`].
     pub chunk_size: u64,
     /// Longest time (wall clock, and log time) between two flushes; at most one second.
@@ -65,6 +72,7 @@ impl Default for WriterSettings {
     fn default() -> Self {
         Self {
             compression: Compression::Lz4,
+            lz4_acceleration: 1,
             chunk_size: 2 << 20,
             flush_interval: Duration::from_secs(1),
             image_every: 2,
@@ -93,6 +101,13 @@ impl WriterSettings {
         }
         if self.image_every == 0 {
             return Err(invalid("image_every", 0, "must be at least 1"));
+        }
+        if !(1..=MAX_LZ4_ACCELERATION).contains(&self.lz4_acceleration) {
+            return Err(invalid(
+                "lz4_acceleration",
+                self.lz4_acceleration,
+                "must be 1 to 64",
+            ));
         }
         Ok(())
     }
@@ -204,6 +219,16 @@ mod tests {
             ("image_every", {
                 let mut c = base.clone();
                 c.writer.image_every = 0;
+                c
+            }),
+            ("lz4_acceleration", {
+                let mut c = base.clone();
+                c.writer.lz4_acceleration = 0;
+                c
+            }),
+            ("lz4_acceleration", {
+                let mut c = base.clone();
+                c.writer.lz4_acceleration = 65;
                 c
             }),
             ("rotate_bytes", {

@@ -3,6 +3,11 @@
 //!
 //! The daemon's event loop must never block on the SD card: [`RecorderHandle::send`] only tries
 //! to enqueue, and a full queue drops the frame and counts it (reported in `/uvdar/status`).
+//!
+//! Written frames come back: the thread returns each record (with its image buffer and lists) on
+//! a second bounded queue, and [`RecorderHandle::recycled`] hands it out again, so a sender that
+//! refills recycled records ([`RecorderHandle::send_boxed`]) allocates nothing per frame once
+//! warm (`tests/no_alloc.rs`).
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -61,6 +66,7 @@ impl Shared {
 /// Dropping the handle stops the recorder and finishes the file, like [`RecorderHandle::stop`]
 /// but discarding the result; call `stop` to learn what was written.
 pub struct RecorderHandle {
+    recycled: mpsc::Receiver<Box<FrameRecord>>,
     tx: Option<SyncSender<Item>>,
     shared: Arc<Shared>,
     thread: Option<JoinHandle<Result<RecordingSummary, RecordError>>>,
@@ -110,12 +116,15 @@ impl RecorderHandle {
             state: Mutex::new(state),
         });
         let (tx, rx) = mpsc::sync_channel::<Item>(depth);
+        // Room for every record in flight: the queue's and the one being written.
+        let (recycle, recycled) = mpsc::sync_channel::<Box<FrameRecord>>(depth + 1);
         let worker = Arc::clone(&shared);
         let thread = std::thread::Builder::new()
             .name("recorder".into())
-            .spawn(move || run(recorder, &rx, &worker, idle))
+            .spawn(move || run(recorder, &rx, &recycle, &worker, idle))
             .map_err(|source| RecordError::Spawn { source })?;
         Ok(Self {
+            recycled,
             tx: Some(tx),
             shared,
             thread: Some(thread),
@@ -125,8 +134,20 @@ impl RecorderHandle {
 
     /// Queues a frame without blocking.
     pub fn send(&self, rec: FrameRecord) -> Result<(), Dropped> {
+        self.send_boxed(Box::new(rec))
+    }
+
+    /// Queues a boxed frame without blocking; fill a [`RecorderHandle::recycled`] record to
+    /// allocate nothing.
+    pub fn send_boxed(&self, rec: Box<FrameRecord>) -> Result<(), Dropped> {
         let frame = rec.frame;
-        self.enqueue(Item::Frame(Box::new(rec)), frame)
+        self.enqueue(Item::Frame(rec), frame)
+    }
+
+    /// A record the thread has written and given back (with its buffers), to refill and send
+    /// again; `None` when none is waiting.
+    pub fn recycled(&self) -> Option<Box<FrameRecord>> {
+        self.recycled.try_recv().ok()
     }
 
     /// Queues a `/log` line without blocking.
@@ -218,21 +239,30 @@ impl Drop for RecorderHandle {
 fn run<S: Storage>(
     mut recorder: Recorder<S>,
     rx: &mpsc::Receiver<Item>,
+    recycle: &SyncSender<Box<FrameRecord>>,
     shared: &Shared,
     idle: std::time::Duration,
 ) -> Result<RecordingSummary, RecordError> {
+    let mut epoch = recorder.state_epoch();
     loop {
         let step = match rx.recv_timeout(idle) {
             Ok(Item::Frame(mut rec)) => {
-                recorder.record(&mut rec, shared.dropped.load(Ordering::Relaxed))
+                let step = recorder.record(&mut rec, shared.dropped.load(Ordering::Relaxed));
+                // Back to the sender for reuse; a full return queue (a sender that does not
+                // take them) just frees it.
+                let _ = recycle.try_send(rec);
+                step
             }
             Ok(Item::Log(line)) => recorder.log(&line),
             Err(RecvTimeoutError::Timeout) => recorder.tick(),
             Err(RecvTimeoutError::Disconnected) => break,
         };
-        let state = recorder.state();
-        let stopped = matches!(state, RecorderState::Stopped { .. });
-        shared.set_state(state);
+        let now = recorder.state_epoch();
+        let stopped = !now.1;
+        if now != epoch {
+            epoch = now;
+            shared.set_state(recorder.state());
+        }
         if step.is_err() || stopped {
             // Write failure or free-space stop: the state says why; the daemon keeps running.
             break;

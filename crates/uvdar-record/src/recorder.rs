@@ -222,6 +222,13 @@ impl<S: Storage> Recorder<S> {
         }
     }
 
+    /// Changes whenever [`Recorder::state`] does (a new file, a stop), without building the
+    /// state: the recorder thread publishes the state only when this changes, so a frame costs
+    /// no path clone.
+    pub fn state_epoch(&self) -> (usize, bool) {
+        (self.files.len(), self.is_recording())
+    }
+
     /// Whether frames are still being written.
     pub fn is_recording(&self) -> bool {
         self.stopped.is_none() && self.open.is_some()

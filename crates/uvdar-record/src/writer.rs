@@ -113,6 +113,7 @@ pub struct RecordingWriter<W: Write + Seek> {
     dirty: bool,
     chunk_bytes: u64,
     stats: WriterStats,
+    encoder: encode::FrameEncoder,
 }
 
 impl<W: Write + Seek> std::fmt::Debug for RecordingWriter<W> {
@@ -123,6 +124,22 @@ impl<W: Write + Seek> std::fmt::Debug for RecordingWriter<W> {
     }
 }
 
+/// The `compression_level` that selects LZ4 fast mode with `acceleration` (≥ 1).
+///
+/// liblz4's frame API (`LZ4F_preferences_t.compressionLevel`, a C `int`; lz4frame.h) takes 0 for
+/// the default fast mode, 3..=12 for LZ4-HC and negative values for fast mode with acceleration
+/// `-level`. The mcap and lz4 crates pass the level as a `u32` and the lz4-sys binding types the
+/// field as `c_uint`: the same 32 bits, so the two's complement of the acceleration reaches
+/// liblz4 as the negative level it documents (`acceleration_changes_the_lz4_output` checks it).
+fn lz4_level(acceleration: u32) -> u32 {
+    if acceleration <= 1 {
+        0
+    } else {
+        // acceleration ≤ MAX_LZ4_ACCELERATION (validated), so the negation cannot overflow.
+        (-(acceleration.min(i32::MAX as u32) as i32)) as u32
+    }
+}
+
 impl<W: Write + Seek> RecordingWriter<W> {
     /// Starts a recording on `sink` and writes the `uvdar` metadata record.
     ///
@@ -130,7 +147,8 @@ impl<W: Write + Seek> RecordingWriter<W> {
     pub fn new(sink: W, settings: &WriterSettings, meta: &RecordingMetadata) -> McapResult<Self> {
         let level = match settings.compression {
             Compression::Zstd => 1,
-            Compression::Lz4 | Compression::None => 0,
+            Compression::Lz4 => lz4_level(settings.lz4_acceleration),
+            Compression::None => 0,
         };
         let options = WriteOptions::new()
             .compression(settings.compression.to_mcap())
@@ -160,6 +178,7 @@ impl<W: Write + Seek> RecordingWriter<W> {
             dirty: false,
             chunk_bytes: 0,
             stats: WriterStats::default(),
+            encoder: encode::FrameEncoder::default(),
         })
     }
 
@@ -233,9 +252,14 @@ impl<W: Write + Seek> RecordingWriter<W> {
                 self.stats.images += 1;
             }
         }
-        encode::frame_messages(rec, recorder_dropped, note, |topic, bytes| {
+        // The encoder's buffers are reused frame after frame (no allocation once warm); it is
+        // taken out for the call because `put` borrows the whole writer.
+        let mut encoder = std::mem::take(&mut self.encoder);
+        let written = encoder.frame_messages(rec, recorder_dropped, note, |topic, bytes| {
             self.put(topic, t, bytes)
-        })?;
+        });
+        self.encoder = encoder;
+        written?;
         self.stats.frames += 1;
         self.flush_if_due(t)
     }
@@ -348,6 +372,52 @@ mod tests {
         }
         let stats = w.stats();
         (stats, w.finish().expect("finish").into_inner())
+    }
+
+    #[test]
+    fn acceleration_changes_the_lz4_output() {
+        let mut sizes = Vec::new();
+        for acceleration in [1, 8, 64] {
+            let s = WriterSettings {
+                lz4_acceleration: acceleration,
+                ..WriterSettings::default()
+            };
+            let meta = RecordingMetadata::default();
+            let mut w = RecordingWriter::new(Cursor::new(Vec::new()), &s, &meta).expect("new");
+            // Sensor-noise images (12 ± 2 grey levels, xorshift): the case acceleration is for.
+            let mut x = 0x9e37_79b9_u32;
+            for n in 0..6 {
+                let mut f = frame(n);
+                if let Some(img) = f.image.as_mut() {
+                    for p in img.pixels_mut() {
+                        x ^= x << 13;
+                        x ^= x >> 17;
+                        x ^= x << 5;
+                        *p = 10 + (x % 5) as u8;
+                    }
+                }
+                w.write_frame(&mut f, 0, "").expect("frame");
+            }
+            let stats = w.stats();
+            let bytes = w.finish().expect("finish").into_inner();
+            let summary = Summary::read(&bytes).expect("summary").expect("present");
+            sizes.push(
+                summary
+                    .chunk_indexes
+                    .iter()
+                    .map(|c| c.compressed_size)
+                    .sum::<u64>(),
+            );
+            // Every message reads back (the mcap reader decompresses and checks the CRCs).
+            let mut read = 0u64;
+            for m in mcap::MessageStream::new(&bytes).expect("stream") {
+                m.expect("message");
+                read += 1;
+            }
+            assert_eq!(read, stats.messages);
+        }
+        // Faster modes give bigger chunks: a level that did not reach liblz4 would not.
+        assert!(sizes[0] < sizes[1] && sizes[1] < sizes[2], "{sizes:?}");
     }
 
     #[test]

@@ -52,7 +52,20 @@ pub struct Recording {
     reason: Option<String>,
     messages: u64,
     dropped_before: u64,
+    /// Buffers of records the recorder gave back, for frames that lack them (see [`refill`]).
+    spare: Spare,
 }
+
+/// Buffers kept between frames so that refilling a recycled record allocates nothing.
+#[derive(Debug, Default)]
+struct Spare {
+    images: Vec<Image>,
+    blinker_lists: Vec<Vec<BlinkerRecord>>,
+    blinkers: Vec<BlinkerRecord>,
+}
+
+/// Most spare images kept (each 361 KB); the recorder holds the others in its queue.
+const SPARE_IMAGES: usize = 2;
 
 /// What the daemon knows when a file starts (the recorder's metadata record).
 #[derive(Debug, Clone)]
@@ -206,13 +219,107 @@ impl Sink for Recording {
         let Some(h) = &self.handle else {
             return Delivery::Skipped;
         };
-        match h.send(frame_record(frame)) {
+        // A record the recorder wrote and gave back, refilled in place: once warm, no
+        // allocation per frame (the status, once a second, still builds its strings).
+        let mut rec = h.recycled().unwrap_or_default();
+        refill(&mut rec, frame, &mut self.spare);
+        match h.send_boxed(rec) {
             Ok(()) => {
                 self.messages += 1;
                 Delivery::Taken
             }
             Err(_) => Delivery::Dropped,
         }
+    }
+}
+
+/// Overwrites `dst` with the record of `p` (what [`frame_record`] builds), reusing its buffers
+/// and those in `spare`.
+fn refill(dst: &mut FrameRecord, p: &ProcessedFrame, spare: &mut Spare) {
+    let d = &p.detections;
+    dst.frame = u64::from(d.frame);
+    dst.log_time_ns = d.wall_ns;
+    match p.image.as_deref() {
+        Some(src) => {
+            let same = |i: &Image| i.width() == src.width() && i.height() == src.height();
+            if !dst.image.as_ref().is_some_and(same) {
+                dst.image = spare.images.pop().filter(|i| same(i));
+            }
+            match dst.image.as_mut() {
+                Some(img) => img.pixels_mut().copy_from_slice(src.pixels()),
+                None => dst.image = Some(src.clone()),
+            }
+        }
+        None => {
+            if let Some(img) = dst.image.take() {
+                if spare.images.len() < SPARE_IMAGES {
+                    spare.images.push(img);
+                }
+            }
+        }
+    }
+    dst.words.clear();
+    dst.words
+        .extend(d.words.iter().map(|&w| DetectionWord::from_raw(w)));
+    refill_pixels(&mut dst.markers, &d.markers);
+    refill_pixels(&mut dst.sun_points, &d.sun_points);
+    match p.result.as_ref() {
+        Some(r) => {
+            let list = dst
+                .blinkers
+                .get_or_insert_with(|| spare.blinker_lists.pop().unwrap_or_default());
+            if list.len() > r.blinkers.len() {
+                spare.blinkers.extend(list.drain(r.blinkers.len()..));
+            }
+            for (i, b) in r.blinkers.iter().enumerate() {
+                let mut signal = match list.get_mut(i) {
+                    Some(old) => std::mem::take(&mut old.signal),
+                    None => spare
+                        .blinkers
+                        .pop()
+                        .map(|old| old.signal)
+                        .unwrap_or_default(),
+                };
+                signal.clear();
+                signal.extend((0..b.signal.len()).map(|j| b.signal.bit(j)));
+                let rec = blinker_record(b, signal);
+                match list.get_mut(i) {
+                    Some(slot) => *slot = rec,
+                    None => list.push(rec),
+                }
+            }
+        }
+        None => {
+            if let Some(mut list) = dst.blinkers.take() {
+                spare.blinkers.append(&mut list);
+                spare.blinker_lists.push(list);
+            }
+        }
+    }
+    match (dst.truth.as_mut(), p.truth.as_deref()) {
+        (Some(d), Some(s)) => d.clone_from(s),
+        (_, s) => dst.truth = s.cloned(),
+    }
+    dst.status = p.status.as_deref().map(status_record);
+}
+
+fn refill_pixels(dst: &mut Vec<Pixel>, list: &[(i32, i32)]) {
+    dst.clear();
+    dst.extend(list.iter().map(|&(x, y)| Pixel { x, y }));
+}
+
+fn blinker_record(b: &ht4d::Track, signal: Vec<bool>) -> BlinkerRecord {
+    BlinkerRecord {
+        x: b.x,
+        y: b.y,
+        id: b.id.map_or(-1, |i| i32::try_from(i).unwrap_or(i32::MAX)),
+        signal,
+        yaw: b.yaw,
+        pitch: b.pitch,
+        source: match b.source {
+            ht4d::Source::Visible => BlinkerSource::Visible,
+            ht4d::Source::Hough => BlinkerSource::Hough,
+        },
     }
 }
 
@@ -232,18 +339,7 @@ pub fn frame_record_with(p: &ProcessedFrame, image: Option<Image>) -> FrameRecor
     let blinkers = p.result.as_ref().map(|r| {
         r.blinkers
             .iter()
-            .map(|b| BlinkerRecord {
-                x: b.x,
-                y: b.y,
-                id: b.id.map_or(-1, |i| i32::try_from(i).unwrap_or(i32::MAX)),
-                signal: (0..b.signal.len()).map(|j| b.signal.bit(j)).collect(),
-                yaw: b.yaw,
-                pitch: b.pitch,
-                source: match b.source {
-                    ht4d::Source::Visible => BlinkerSource::Visible,
-                    ht4d::Source::Hough => BlinkerSource::Hough,
-                },
-            })
+            .map(|b| blinker_record(b, (0..b.signal.len()).map(|j| b.signal.bit(j)).collect()))
             .collect()
     });
     FrameRecord {
@@ -277,5 +373,93 @@ fn status_record(s: &Status) -> StatusRecord {
         latency_p99_ms: s.latency_p99_ms.unwrap_or(0.0),
         thresholds: rec_thresholds(s.thresholds),
         fpga_design_id: s.design_id.clone(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::daemon::frame::Ht4dResult;
+
+    /// Frames whose image, blinkers, truth and status come and go, with varying list lengths.
+    fn frame(n: u32) -> ProcessedFrame {
+        let k = (n * 7 % 5) as i32;
+        let track = |i: i32| ht4d::Track {
+            x: i * 10,
+            y: n as i32,
+            id: (i != 1).then_some(i as usize + 2),
+            source: if i % 2 == 0 {
+                ht4d::Source::Visible
+            } else {
+                ht4d::Source::Hough
+            },
+            signal: ht4d::Signal::from_chronological(
+                &(0..(i as usize * 4 % 15))
+                    .map(|b| b % 3 == 0)
+                    .collect::<Vec<_>>(),
+            ),
+            yaw: Some(0.5),
+            pitch: None,
+            all_culled: false,
+            index: 0,
+            peak_value: None,
+        };
+        let image = (n % 3 != 1).then(|| {
+            let mut img = Image::zeroed(752, 480);
+            img.pixels_mut()[n as usize] = 200;
+            Arc::new(img)
+        });
+        ProcessedFrame {
+            detections: FrameDetections {
+                frame: n,
+                irq_ns: u64::from(n) * 16_666_667,
+                wall_ns: 1_765_620_000_000_000_000 + u64::from(n),
+                words: (0..k as u32).map(|i| i * 0x1_0003).collect(),
+                markers: (0..k).map(|i| (i, i + 1)).collect(),
+                sun_points: (0..(n % 2) as i32).map(|i| (i, 9)).collect(),
+                truncated: false,
+            },
+            image,
+            image_miss: None,
+            result: (n % 4 != 3).then(|| Ht4dResult {
+                blinkers: (0..(n * 3 % 5) as i32).map(track).collect(),
+                ht4d_ms: 1.0,
+            }),
+            latency_ms: 0.0,
+            fps: 60.0,
+            status: None,
+            truth: (n % 2 == 0).then(|| {
+                Arc::new(vec![uvdar_record::EmitterRecord {
+                    id: 1,
+                    x: 2.0,
+                    y: f64::from(n),
+                    visible: true,
+                }])
+            }),
+        }
+    }
+
+    #[test]
+    fn a_refilled_record_equals_a_fresh_one() {
+        let mut spare = Spare::default();
+        // Three records in circulation, as if the recorder gave them back in turn.
+        let mut pool: Vec<Box<FrameRecord>> = (0..3).map(|_| Box::default()).collect();
+        for n in 0..60 {
+            let p = frame(n);
+            let mut rec = pool.remove(0);
+            refill(&mut rec, &p, &mut spare);
+            let want = frame_record(&p);
+            assert_eq!(rec.frame, want.frame);
+            assert_eq!(rec.log_time_ns, want.log_time_ns);
+            assert_eq!(rec.image, want.image, "image of frame {n}");
+            assert_eq!(rec.words, want.words);
+            assert_eq!(rec.markers, want.markers);
+            assert_eq!(rec.sun_points, want.sun_points);
+            assert_eq!(rec.blinkers, want.blinkers, "blinkers of frame {n}");
+            assert_eq!(rec.truth, want.truth);
+            assert_eq!(rec.status, want.status);
+            pool.push(rec);
+        }
+        assert!(spare.images.len() <= SPARE_IMAGES);
     }
 }
