@@ -375,6 +375,9 @@ pub struct RecordingConfig {
     pub image_every: u32,
     /// Chunk compression: `lz4`, `zstd` or `none`.
     pub compression: String,
+    /// LZ4's fast-mode acceleration, 1-64 (1 = liblz4's default; higher: less CPU, slightly
+    /// bigger files). Only with `compression = "lz4"`.
+    pub lz4_acceleration: u32,
     /// Start a new file after this many MiB (0 = never).
     pub rotate_mib: u64,
     /// Start a new file after this many seconds (0 = never).
@@ -390,6 +393,7 @@ impl Default for RecordingConfig {
             directory: "/var/lib/uvdar/recordings".into(),
             image_every: 2,
             compression: "lz4".into(),
+            lz4_acceleration: 1,
             rotate_mib: 1024,
             rotate_seconds: 0,
             min_free_mib: 256,
@@ -659,6 +663,7 @@ impl RecordingConfig {
             ));
         }
         c.range("recording.image_every", self.image_every, 1, 3600)?;
+        c.range("recording.lz4_acceleration", self.lz4_acceleration, 1, 64)?;
         c.range("recording.rotate_mib", self.rotate_mib, 0, 1 << 20)?;
         c.range(
             "recording.rotate_seconds",
@@ -815,6 +820,7 @@ mod tests {
         ("tracker", "allowed_ber_per_seq", 0, 64),
         ("tracker", "results_every", 1, 600),
         ("recording", "image_every", 1, 3600),
+        ("recording", "lz4_acceleration", 1, 64),
         ("recording", "rotate_mib", 0, 1 << 20),
         ("recording", "rotate_seconds", 0, 604_800),
         ("recording", "min_free_mib", 0, 1 << 20),

@@ -113,6 +113,7 @@ impl Recording {
         let mut config = RecorderConfig::new(dir);
         config.writer.compression = Compression::parse(&settings.compression)
             .ok_or_else(|| RecordingError::UnknownCompression(settings.compression.clone()))?;
+        config.writer.lz4_acceleration = settings.lz4_acceleration;
         // The sink picks the images (`wants_image`); the writer keeps all it is given.
         config.writer.image_every = 1;
         config.rotate_bytes = (settings.rotate_mib > 0).then_some(settings.rotate_mib << 20);
