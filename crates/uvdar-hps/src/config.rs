@@ -391,8 +391,9 @@ impl Default for RecordingConfig {
         Self {
             autostart: false,
             directory: "/var/lib/uvdar/recordings".into(),
-            image_every: 2,
-            compression: "lz4".into(),
+            // The board's budget (docs/performance.md): uncompressed chunks, every 3rd image.
+            image_every: 3,
+            compression: "none".into(),
             lz4_acceleration: 1,
             rotate_mib: 1024,
             rotate_seconds: 0,

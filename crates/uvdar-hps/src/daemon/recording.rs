@@ -223,7 +223,10 @@ impl Sink for Recording {
         // A record the recorder wrote and gave back, refilled in place: once warm, no
         // allocation per frame (the status, once a second, still builds its strings).
         let mut rec = h.recycled().unwrap_or_default();
-        refill(&mut rec, frame, &mut self.spare);
+        // Only the images this sink asked for (`wants_image`): another sink (the live view) may
+        // have had the frame's image copied too, and `image_every` holds regardless.
+        let keep_image = frame.frame() % self.image_every.max(1) == 0;
+        refill(&mut rec, frame, keep_image, &mut self.spare);
         match h.send_boxed(rec) {
             Ok(()) => {
                 self.messages += 1;
@@ -234,13 +237,13 @@ impl Sink for Recording {
     }
 }
 
-/// Overwrites `dst` with the record of `p` (what [`frame_record`] builds), reusing its buffers
-/// and those in `spare`.
-fn refill(dst: &mut FrameRecord, p: &ProcessedFrame, spare: &mut Spare) {
+/// Overwrites `dst` with the record of `p` (what [`frame_record`] builds; without the image
+/// unless `keep_image`), reusing its buffers and those in `spare`.
+fn refill(dst: &mut FrameRecord, p: &ProcessedFrame, keep_image: bool, spare: &mut Spare) {
     let d = &p.detections;
     dst.frame = u64::from(d.frame);
     dst.log_time_ns = d.wall_ns;
-    match p.image.as_deref() {
+    match p.image.as_deref().filter(|_| keep_image) {
         Some(src) => {
             let same = |i: &Image| i.width() == src.width() && i.height() == src.height();
             if !dst.image.as_ref().is_some_and(same) {
@@ -448,8 +451,12 @@ mod tests {
         for n in 0..60 {
             let p = frame(n);
             let mut rec = pool.remove(0);
-            refill(&mut rec, &p, &mut spare);
-            let want = frame_record(&p);
+            let keep = n % 4 != 2;
+            refill(&mut rec, &p, keep, &mut spare);
+            let mut want = frame_record(&p);
+            if !keep {
+                want.image = None;
+            }
             assert_eq!(rec.frame, want.frame);
             assert_eq!(rec.log_time_ns, want.log_time_ns);
             assert_eq!(rec.image, want.image, "image of frame {n}");
