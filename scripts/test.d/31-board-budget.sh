@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT OR Apache-2.0
 # Short run of scripts/measure-board-budget (issue 20): the armv7 daemon under qemu-arm with
-# the instruction-counting plugin against a host twin, 120 frames at 10 FPS, on the release
+# the instruction-counting plugin against a host twin, with every sink on and a rospy subscriber
+# and a live-view client attached (exact per-frame windows at the daemon's getppid marker),
+# 120 frames at 10 FPS, on the release
 # builds of steps 11 and 30 (--quick: default armv7 target CPU; the full measurement with the
 # image's -C target-cpu=cortex-a9 build is `scripts/measure-board-budget`, not run here).
 # The figures are printed, not asserted: the step fails only if the run fails or does not
