@@ -7,33 +7,11 @@
 
 use crate::outcome::{Outcome, Report};
 
-/// Initial contents of a region.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Fill {
-    /// Pseudo-random bytes from this seed (xorshift32), so stale data never matches.
-    Random(u32),
-    /// One byte repeated (canaries around destinations).
-    Byte(u8),
-}
+pub use crate::fill::Fill;
 
-impl Fill {
-    /// The `len` bytes of this fill.
-    pub fn bytes(self, len: usize) -> Vec<u8> {
-        match self {
-            Fill::Byte(b) => vec![b; len],
-            Fill::Random(seed) => {
-                let mut x = seed | 1;
-                (0..len)
-                    .map(|_| {
-                        x ^= x << 13;
-                        x ^= x >> 17;
-                        x ^= x << 5;
-                        (x >> 24) as u8
-                    })
-                    .collect()
-            }
-        }
-    }
+/// The bus address of byte `at` of a region at `base` (for messages; u64, so it cannot wrap).
+fn byte_addr(base: u32, at: usize) -> u64 {
+    u64::from(base) + at as u64
 }
 
 /// A memory range the case initialises and whose final contents are compared.
@@ -202,7 +180,7 @@ pub fn unchanged(case: &Case, out: &Outcome) -> Result<(), String> {
             return Err(format!(
                 "{} changed at {:#010x}",
                 r.name,
-                r.addr + at as u32
+                byte_addr(r.addr, at)
             ));
         }
     }
@@ -232,7 +210,7 @@ pub fn expect_blocks(case: &Case, out: &Outcome, zeros: bool) -> Result<(), Stri
     let src = case.region("src").map(|si| (si, case.initial(si)));
     if let Some((si, init)) = &src {
         if let Some(at) = first_difference(&out.regions[*si], init) {
-            let addr = case.regions[*si].addr + at as u32;
+            let addr = byte_addr(case.regions[*si].addr, at);
             return Err(format!("src changed at {addr:#010x}"));
         }
     }
@@ -252,7 +230,7 @@ pub fn expect_blocks(case: &Case, out: &Outcome, zeros: bool) -> Result<(), Stri
         None => Ok(()),
         Some(at) => Err(format!(
             "dst byte {:#010x} is {:#04x}, expected {:#04x} ({})",
-            dr.addr + at as u32,
+            byte_addr(dr.addr, at),
             out.regions[di].get(at).copied().unwrap_or(0),
             want.get(at).copied().unwrap_or(0),
             if copied.get(at) == Some(&true) {

@@ -156,7 +156,7 @@ impl Target for HwTarget {
             .map_err(|e| ProofError::Memory {
                 addr,
                 len: bytes.len(),
-                reason: e.to_string(),
+                reason: error_report::chain(&e),
             })
     }
 
@@ -168,7 +168,7 @@ impl Target for HwTarget {
             .map_err(|e| ProofError::Memory {
                 addr,
                 len,
-                reason: e.to_string(),
+                reason: error_report::chain(&e),
             })
     }
 
@@ -204,11 +204,11 @@ impl Target for HwTarget {
         if self.abort_line.is_none() {
             // Without an abort line in the device tree, the level it would carry: any fault.
             use fpga_regs::RegisterBus;
-            let rd = |off| {
+            let rd = |off: usize| {
                 self.regs.read32(off).map_err(|e| ProofError::Memory {
-                    addr: off as u32,
+                    addr: u32::try_from(off).unwrap_or(u32::MAX),
                     len: 4,
-                    reason: e.to_string(),
+                    reason: error_report::chain(&e),
                 })
             };
             aborted = rd(regs::FSRD)? & 1 != 0 || rd(regs::FSRC)? != 0;
