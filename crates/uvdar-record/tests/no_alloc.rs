@@ -61,6 +61,9 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+/// The counter is process-wide: the tests take turns.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// Refills `dst` from `src` in place (what a sender of recycled records does).
 fn refill(dst: &mut FrameRecord, src: &FrameRecord) {
     dst.frame = src.frame;
@@ -133,6 +136,9 @@ fn wait_recycled(h: &RecorderHandle) -> Box<FrameRecord> {
 
 #[test]
 fn the_frame_encoder_allocates_nothing_once_warm() {
+    let _turn = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     let sources: Vec<FrameRecord> = (0..60).map(common::frame).collect();
     let mut enc = encode::FrameEncoder::default();
     let mut image = sources[0].image.clone().expect("frames have images");
@@ -159,6 +165,9 @@ fn the_frame_encoder_allocates_nothing_once_warm() {
 
 #[test]
 fn the_recorder_path_allocates_nothing_per_frame_once_warm() {
+    let _turn = SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     const WARM: u64 = 120;
     const MEASURED: u64 = 600;
     let dir = tempfile::tempdir().expect("tempdir");
