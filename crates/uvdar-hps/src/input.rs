@@ -3,6 +3,7 @@
 //! without blocking (a FIFO or device never stalls the caller), read up to a size limit; PNG
 //! frames are checked from their header (the `image` crate's limits) before anything is decoded.
 
+use std::fs::{File, Metadata};
 use std::io::Read;
 use std::os::unix::fs::{FileTypeExt, OpenOptionsExt};
 use std::path::{Path, PathBuf};
@@ -70,10 +71,9 @@ pub enum InputError {
     },
 }
 
-/// Read `path` whole if it is a regular file of at most `max` bytes. The file is opened with
-/// `O_NONBLOCK` and checked with `fstat` before anything is read, so a FIFO without a writer or
-/// a device such as `/dev/zero` is refused at once.
-pub fn read_regular(path: &Path, max: u64) -> Result<Vec<u8>, InputError> {
+/// Open `path` for reading with `O_NONBLOCK` (a FIFO without a writer or a device never
+/// blocks the open) and `fstat` it; nothing is read.
+pub fn open_nonblocking(path: &Path) -> Result<(File, Metadata), InputError> {
     let io = |source| InputError::Io {
         path: path.to_owned(),
         source,
@@ -84,6 +84,11 @@ pub fn read_regular(path: &Path, max: u64) -> Result<Vec<u8>, InputError> {
         .open(path)
         .map_err(io)?;
     let meta = file.metadata().map_err(io)?;
+    Ok((file, meta))
+}
+
+/// Refuse `meta` (of `path`) unless it is a regular file of at most `max` bytes.
+pub fn check_regular(path: &Path, meta: &Metadata, max: u64) -> Result<(), InputError> {
     let t = meta.file_type();
     if !t.is_file() {
         let kind = if t.is_fifo() {
@@ -109,9 +114,23 @@ pub fn read_regular(path: &Path, max: u64) -> Result<Vec<u8>, InputError> {
             max,
         });
     }
+    Ok(())
+}
+
+/// Read `path` whole if it is a regular file of at most `max` bytes. The file is opened with
+/// `O_NONBLOCK` and checked with `fstat` before anything is read, so a FIFO without a writer or
+/// a device such as `/dev/zero` is refused at once.
+pub fn read_regular(path: &Path, max: u64) -> Result<Vec<u8>, InputError> {
+    let (file, meta) = open_nonblocking(path)?;
+    check_regular(path, &meta, max)?;
     // The file may grow after fstat: never read more than the limit.
     let mut bytes = Vec::with_capacity(usize::try_from(meta.len()).unwrap_or(0));
-    file.take(max + 1).read_to_end(&mut bytes).map_err(io)?;
+    file.take(max + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|source| InputError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
     if bytes.len() as u64 > max {
         return Err(InputError::TooLarge {
             path: path.to_owned(),

@@ -394,6 +394,141 @@ mod tests {
         );
     }
 
+    /// A recording of `frames` 752x480 images, uncompressed (`frames` × 361 KB on disk).
+    fn write_recording(path: &Path, frames: u64) {
+        use uvdar_record::{
+            Compression, FrameRecord, Image, RecordingMetadata, RecordingWriter, WriterSettings,
+            FRAME_HEIGHT, FRAME_WIDTH,
+        };
+        let settings = WriterSettings {
+            compression: Compression::None,
+            image_every: 1,
+            // Quick to write and read in a debug build (CRCs are the per-byte cost there).
+            chunk_crcs: false,
+            sync_on_flush: false,
+            ..Default::default()
+        };
+        let file = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+        let meta = RecordingMetadata::default();
+        let mut w = RecordingWriter::new(file, &settings, &meta).unwrap();
+        let mut img = Image::zeroed(FRAME_WIDTH, FRAME_HEIGHT);
+        for n in 0..frames {
+            img.pixels_mut().fill((n % 200) as u8);
+            let mut rec = FrameRecord {
+                frame: n,
+                log_time_ns: 1_000_000_000 + n * 16_666_667,
+                image: Some(img.clone()),
+                ..Default::default()
+            };
+            w.write_frame(&mut rec, 0, "").unwrap();
+        }
+        w.finish().unwrap();
+    }
+
+    /// Status answers within a second while `for_` passes; the largest RSS seen (MiB) and the
+    /// last status.
+    fn watch(d: &Daemon, for_: Duration) -> (u64, Value) {
+        let end = Instant::now() + for_;
+        let mut max_rss = 0;
+        let mut last = Value::Null;
+        while Instant::now() < end {
+            let t = Instant::now();
+            last = d.status().expect("status answers during play");
+            assert!(
+                t.elapsed() < Duration::from_secs(1),
+                "status took {:?}",
+                t.elapsed()
+            );
+            max_rss = max_rss.max(d.rss_mib());
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        (max_rss, last)
+    }
+
+    /// Waits until the daemon is back on the camera (a replay ended).
+    fn back_to_camera(d: &Daemon, within: Duration) -> bool {
+        let end = Instant::now() + within;
+        while Instant::now() < end {
+            if d.status().is_some_and(|s| s["source"] == "camera") {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        false
+    }
+
+    #[test]
+    fn play_streams_a_huge_recording_in_bounded_memory_and_stops_cleanly_when_it_changes() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut d = Daemon::start(dir.path(), "");
+        let rec = dir.path().join("rec");
+        std::fs::create_dir_all(&rec).unwrap();
+        // 1100 frames: about 400 MB, more than the daemon could hold in its share of the
+        // board's 1 GiB, and more than the old whole-file limit.
+        let big = rec.join("big.mcap");
+        write_recording(&big, 1100);
+        let size_mb = std::fs::metadata(&big).unwrap().len() >> 20;
+        let before = d.rss_mib();
+        let t = Instant::now();
+        let r = request(
+            &d.socket,
+            &serde_json::json!({"v":1,"cmd":"play","args":{"path": big, "loop": true}}),
+            Duration::from_secs(60),
+        );
+        assert_eq!(r["ok"], true, "{r}");
+        assert_eq!(r["result"]["frames"], 1100, "{r}");
+        assert_eq!(r["result"]["loop"], true, "{r}");
+        let reply_after = t.elapsed();
+        let f0 = d.status().unwrap()["frames"].as_u64().unwrap();
+        let (max_rss, s) = watch(&d, Duration::from_secs(4));
+        assert_eq!(s["source"], "replay", "{s}");
+        let replayed = s["frames"].as_u64().unwrap() - f0;
+        eprintln!(
+            "play {size_mb} MB: reply after {reply_after:?}, daemon RSS {before} MiB before, \
+             at most {max_rss} MiB during play; {replayed} frames in 4 s"
+        );
+        assert!(replayed > 20, "only {replayed} frames replayed in 4 s");
+        assert!(
+            max_rss < before + 48,
+            "RSS grew from {before} to {max_rss} MiB while playing a {size_mb} MB file"
+        );
+        // Truncated while it plays: the replay ends with an error, the daemon goes on.
+        std::fs::OpenOptions::new()
+            .write(true)
+            .open(&big)
+            .unwrap()
+            .set_len(1 << 20)
+            .unwrap();
+        assert!(
+            back_to_camera(&d, Duration::from_secs(5)),
+            "the replay of a truncated file did not end"
+        );
+        assert!(d.alive());
+        // A file that grows while it plays (a recording still being written) ends the same way.
+        let small = rec.join("small.mcap");
+        write_recording(&small, 30);
+        let r = request(
+            &d.socket,
+            &serde_json::json!({"v":1,"cmd":"play","args":{"path": small, "loop": true}}),
+            Duration::from_secs(10),
+        );
+        assert_eq!(r["ok"], true, "{r}");
+        assert_eq!(d.status().unwrap()["source"], "replay");
+        std::fs::OpenOptions::new()
+            .append(true)
+            .open(&small)
+            .unwrap()
+            .write_all(&[0u8; 4096])
+            .unwrap();
+        assert!(
+            back_to_camera(&d, Duration::from_secs(5)),
+            "the replay of a growing file did not end"
+        );
+        assert!(d.alive());
+        let s = d.status().unwrap();
+        assert_eq!(s["state"], "running", "{s}");
+    }
+
     fn crc32(bytes: &[u8]) -> u32 {
         let mut c = !0u32;
         for &b in bytes {

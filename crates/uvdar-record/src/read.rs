@@ -3,6 +3,7 @@
 //! (the messages sharing one log time) for the review tools.
 
 use std::collections::BTreeMap;
+use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use mcap::read::parse_record;
@@ -149,126 +150,184 @@ impl Recording {
         &self.bytes
     }
 
-    fn damaged(&self, e: &mcap::McapError) -> ReadError {
-        ReadError::Damaged {
-            path: self.path.clone(),
-            detail: e.to_string(),
-        }
-    }
-
     /// Calls `f` for every metadata record and message, in file order, checking chunk CRCs.
     ///
     /// Fails with [`ReadError::Foreign`] when no message or channel is on a UVDAR topic and the
     /// file has no `uvdar` metadata record.
-    pub fn scan(
-        &self,
-        mut f: impl FnMut(Event<'_>) -> Result<(), ReadError>,
-    ) -> Result<(), ReadError> {
-        let mut reader = LinearReader::new_with_options(
-            LinearReaderOptions::default()
-                .with_record_length_limit(RECORD_LIMIT)
-                .with_validate_chunk_crcs(true),
-        );
-        let mut rest: &[u8] = &self.bytes;
-        let mut topics: BTreeMap<u16, String> = BTreeMap::new();
-        let mut ours = false;
-        // The reader opens chunks itself, so their records arrive one by one.
-        while let Some(event) = reader.next_event() {
-            let (opcode, body) = match event.map_err(|e| self.damaged(&e))? {
-                LinearReadEvent::ReadRequest(need) => {
-                    let n = need.min(rest.len());
-                    reader.insert(n).copy_from_slice(&rest[..n]);
-                    reader.notify_read(n);
-                    rest = &rest[n..];
-                    continue;
-                }
-                LinearReadEvent::Record { opcode, data } => (opcode, data),
-            };
-            match parse_record(opcode, body).map_err(|e| self.damaged(&e))? {
-                Record::Channel(c) => {
-                    ours |= Topic::from_name(&c.topic).is_some();
-                    topics.insert(c.id, c.topic);
-                }
-                Record::Metadata(m) => {
-                    // Our start-of-file metadata marks a recording even before any channel
-                    // (one stopped before its first frame is valid and empty).
-                    ours |= m.name == "uvdar";
-                    f(Event::Metadata {
-                        name: &m.name,
-                        map: &m.metadata,
-                    })?
-                }
-                Record::Message { header, data } => {
-                    let Some(name) = topics.get(&header.channel_id) else {
-                        let detail = format!("message on unknown channel {}", header.channel_id);
-                        return Err(ReadError::Damaged {
-                            path: self.path.clone(),
-                            detail,
-                        });
-                    };
-                    match Topic::from_name(name) {
-                        Some(topic) => f(Event::Message {
-                            topic,
-                            log_time: header.log_time,
-                            sequence: header.sequence,
-                            data: &data,
-                        })?,
-                        None => f(Event::Other { topic: name })?,
-                    }
-                }
-                _ => {}
-            }
-        }
-        if !ours {
-            return Err(ReadError::Foreign {
-                path: self.path.clone(),
-            });
-        }
-        Ok(())
+    pub fn scan(&self, f: impl FnMut(Event<'_>) -> Result<(), ReadError>) -> Result<(), ReadError> {
+        scan_source(&self.path, &mut &self.bytes[..], RECORD_LIMIT, f)
     }
 
     /// Decodes one message of `topic`.
     pub fn decode(&self, topic: Topic, sequence: u32, data: &[u8]) -> Result<Payload, ReadError> {
-        decode(topic, data).map_err(|e| ReadError::Decode {
-            path: self.path.clone(),
-            topic: topic.name(),
-            sequence,
-            detail: e.to_string(),
-        })
+        decode_message(&self.path, topic, sequence, data)
     }
 
     /// Calls `f` with every frame (the messages sharing one log time), in file order.
-    pub fn frames(
-        &self,
-        mut f: impl FnMut(Frame) -> Result<(), ReadError>,
-    ) -> Result<(), ReadError> {
-        let mut current: Option<Frame> = None;
-        self.scan(|ev| {
-            let Event::Message {
-                topic,
-                log_time,
-                sequence,
-                data,
-            } = ev
-            else {
-                return Ok(());
-            };
-            if topic == Topic::Log || topic == Topic::Status {
-                return Ok(());
+    pub fn frames(&self, f: impl FnMut(Frame) -> Result<(), ReadError>) -> Result<(), ReadError> {
+        frames_source(&self.path, &mut &self.bytes[..], RECORD_LIMIT, f)
+    }
+}
+
+/// Like [`Recording::frames`], but reading the recording from `src` as it goes (memory: one
+/// record or chunk of at most `limit` bytes, and one frame), for files too large to hold
+/// (`play`). `path` is for messages. A source that fails (for instance a file that changed
+/// size) ends the read with [`ReadError::Io`].
+pub fn stream_frames(
+    path: &Path,
+    src: &mut dyn Read,
+    limit: usize,
+    f: impl FnMut(Frame) -> Result<(), ReadError>,
+) -> Result<(), ReadError> {
+    frames_source(path, src, limit, f)
+}
+
+fn damaged(path: &Path, e: &mcap::McapError) -> ReadError {
+    ReadError::Damaged {
+        path: path.into(),
+        detail: e.to_string(),
+    }
+}
+
+/// Bytes handed to the MCAP reader per read call (it asks for whole records or chunks).
+const READ_STEP: usize = 1 << 20;
+
+fn scan_source(
+    path: &Path,
+    src: &mut dyn Read,
+    limit: usize,
+    mut f: impl FnMut(Event<'_>) -> Result<(), ReadError>,
+) -> Result<(), ReadError> {
+    let io = |source| ReadError::Io {
+        path: path.into(),
+        source,
+    };
+    // The magic first, so a file that is not MCAP says so (and not "damaged").
+    let mut magic = [0u8; 8];
+    let mut got = 0;
+    while got < magic.len() {
+        match src.read(&mut magic[got..]) {
+            Ok(0) => break,
+            Ok(n) => got += n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(io(e)),
+        }
+    }
+    if magic[..got] != *mcap::MAGIC {
+        return Err(ReadError::NotMcap { path: path.into() });
+    }
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_skip_start_magic(true)
+            .with_record_length_limit(limit)
+            .with_validate_chunk_crcs(true),
+    );
+    let mut topics: BTreeMap<u16, String> = BTreeMap::new();
+    let mut ours = false;
+    // The reader opens chunks itself, so their records arrive one by one.
+    while let Some(event) = reader.next_event() {
+        let (opcode, body) = match event.map_err(|e| damaged(path, &e))? {
+            LinearReadEvent::ReadRequest(need) => {
+                let buf = reader.insert(need.min(READ_STEP));
+                let n = loop {
+                    match src.read(buf) {
+                        Ok(n) => break n,
+                        Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                        Err(e) => return Err(io(e)),
+                    }
+                };
+                reader.notify_read(n);
+                continue;
             }
-            if current.as_ref().is_some_and(|c| c.log_time_ns != log_time) {
-                if let Some(done) = current.take() {
-                    f(done)?;
+            LinearReadEvent::Record { opcode, data } => (opcode, data),
+        };
+        match parse_record(opcode, body).map_err(|e| damaged(path, &e))? {
+            Record::Channel(c) => {
+                ours |= Topic::from_name(&c.topic).is_some();
+                topics.insert(c.id, c.topic);
+            }
+            Record::Metadata(m) => {
+                // Our start-of-file metadata marks a recording even before any channel
+                // (one stopped before its first frame is valid and empty).
+                ours |= m.name == "uvdar";
+                f(Event::Metadata {
+                    name: &m.name,
+                    map: &m.metadata,
+                })?
+            }
+            Record::Message { header, data } => {
+                let Some(name) = topics.get(&header.channel_id) else {
+                    let detail = format!("message on unknown channel {}", header.channel_id);
+                    return Err(ReadError::Damaged {
+                        path: path.into(),
+                        detail,
+                    });
+                };
+                match Topic::from_name(name) {
+                    Some(topic) => f(Event::Message {
+                        topic,
+                        log_time: header.log_time,
+                        sequence: header.sequence,
+                        data: &data,
+                    })?,
+                    None => f(Event::Other { topic: name })?,
                 }
             }
-            let frame = current.get_or_insert_with(|| Frame::new(log_time));
-            frame.add(self.decode(topic, sequence, data)?);
-            Ok(())
-        })?;
-        match current {
-            Some(last) => f(last),
-            None => Ok(()),
+            _ => {}
         }
+    }
+    if !ours {
+        return Err(ReadError::Foreign { path: path.into() });
+    }
+    Ok(())
+}
+
+fn decode_message(
+    path: &Path,
+    topic: Topic,
+    sequence: u32,
+    data: &[u8],
+) -> Result<Payload, ReadError> {
+    decode(topic, data).map_err(|e| ReadError::Decode {
+        path: path.into(),
+        topic: topic.name(),
+        sequence,
+        detail: e.to_string(),
+    })
+}
+
+fn frames_source(
+    path: &Path,
+    src: &mut dyn Read,
+    limit: usize,
+    mut f: impl FnMut(Frame) -> Result<(), ReadError>,
+) -> Result<(), ReadError> {
+    let mut current: Option<Frame> = None;
+    scan_source(path, src, limit, |ev| {
+        let Event::Message {
+            topic,
+            log_time,
+            sequence,
+            data,
+        } = ev
+        else {
+            return Ok(());
+        };
+        if topic == Topic::Log || topic == Topic::Status {
+            return Ok(());
+        }
+        if current.as_ref().is_some_and(|c| c.log_time_ns != log_time) {
+            if let Some(done) = current.take() {
+                f(done)?;
+            }
+        }
+        let frame = current.get_or_insert_with(|| Frame::new(log_time));
+        frame.add(decode_message(path, topic, sequence, data)?);
+        Ok(())
+    })?;
+    match current {
+        Some(last) => f(last),
+        None => Ok(()),
     }
 }
 

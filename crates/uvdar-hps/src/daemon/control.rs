@@ -47,9 +47,16 @@ impl<B: Backend> Daemon<B> {
                 }
                 Err(e) => Err(e),
             },
-            Command::Play(a) => self.cmd_play(a),
+            Command::Play(a) => match self.cmd_play(a, r.client, r.id) {
+                // Answered when the first frame is submitted (`feed_replay`).
+                Ok(()) => {
+                    self.server.defer(r.client);
+                    return;
+                }
+                Err(e) => Err(e),
+            },
             Command::PlayStop(_) => {
-                let was = self.play.is_some();
+                let was = self.playing();
                 self.stop_play();
                 Ok(json!({ "stopped": was }))
             }
@@ -186,7 +193,12 @@ impl<B: Backend> Daemon<B> {
         }
     }
 
-    fn cmd_play(&mut self, a: PlayArgs) -> Result<Value, ControlError> {
+    fn cmd_play(
+        &mut self,
+        a: PlayArgs,
+        client: ClientId,
+        id: Option<u64>,
+    ) -> Result<(), ControlError> {
         // Replays come from the replay directory or from the daemon's own recordings.
         let c = &self.opts.config;
         let path = confine(&c.control.replay_directory, &a.path, "play path")
@@ -203,30 +215,31 @@ impl<B: Backend> Daemon<B> {
                 "already playing; play.stop first",
             ));
         }
-        let mut player = Player::open(&path, a.looped, a.fps)?;
-        let frames = player.len();
-        self.backend
-            .set_replay(true)
-            .map_err(|e| ControlError::failed(crate::error::chain(&e)))?;
-        if let Err(e) = player.next(&mut self.backend, Instant::now()) {
-            let _ = self.backend.set_replay(false);
-            return Err(ControlError::failed(e));
-        }
+        // Opens without reading; the reader thread streams the input (`play.rs`).
+        let player = Player::open(&path, a.looped, a.fps, (client, id), self.waker.clone())?;
         self.play = Some(player);
-        Ok(json!({ "frames": frames, "loop": a.looped }))
+        Ok(())
     }
 
     pub(super) fn stop_play(&mut self) {
-        if self.play.take().is_some() {
-            if let Err(e) = self.backend.set_replay(false) {
-                tracing::error!(error = %crate::error::chain(&e), "cannot switch back to the camera");
-            }
+        let Some(mut p) = self.play.take() else {
+            return;
+        };
+        if let Some((client, id)) = p.take_requester() {
+            // Stopped before its first frame: the camera stayed on.
+            let e = ControlError::unavailable("the replay was stopped before it started");
+            self.server
+                .complete(self.poll.registry(), client, id, Err(e));
+            return;
+        }
+        if let Err(e) = self.backend.set_replay(false) {
+            tracing::error!(error = %crate::error::chain(&e), "cannot switch back to the camera");
         }
     }
 
     /// The status report at `now`.
     pub fn status(&mut self, now: Instant) -> Status {
-        let camera = self.play.is_none();
+        let camera = !self.playing();
         let (state, reason) = self.pipeline.state(now, camera);
         let fps = self.pipeline.fps(now);
         let (markers, suns) = self.pipeline.per_frame();

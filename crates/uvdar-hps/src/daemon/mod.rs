@@ -317,21 +317,49 @@ impl<B: Backend> Daemon<B> {
         }
     }
 
-    /// Submit the next replay frame if the FPGA took the last one and the `--fps` pace allows.
+    /// Submit the next replay frame if the FPGA took the last one, the `--fps` pace allows
+    /// and the reader thread has queued it (never waits for it); the first one answers the
+    /// `play` request.
     fn feed_replay(&mut self, now: Instant) {
         let Some(p) = self.play.as_mut() else { return };
-        if !p.ready(now) {
-            return;
+        match p.step(&mut self.backend, now) {
+            play::Step::Idle => {}
+            play::Step::Started {
+                requester: (client, id),
+                frames,
+                looped,
+            } => {
+                let reply = Ok(serde_json::json!({ "frames": frames, "loop": looped }));
+                self.server
+                    .complete(self.poll.registry(), client, id, reply);
+            }
+            play::Step::Refused {
+                requester: (client, id),
+                error,
+            } => {
+                self.play = None;
+                self.server
+                    .complete(self.poll.registry(), client, id, Err(error));
+            }
+            play::Step::Ended(Ok(())) => {
+                tracing::info!("end of replay input, back to the camera");
+                self.stop_play();
+            }
+            play::Step::Ended(Err(e)) => {
+                tracing::error!(error = %e, "replay ended, back to the camera");
+                self.stop_play();
+            }
         }
-        if let Err(e) = p.next(&mut self.backend, now) {
-            tracing::error!(error = %e, "replay ended, back to the camera");
-            self.stop_play();
-        }
+    }
+
+    /// Whether the FPGA is on the replay source (a `play` started and not ended).
+    fn playing(&self) -> bool {
+        self.play.as_ref().is_some_and(play::Player::started)
     }
 
     fn tick(&mut self, now: Instant) {
         self.server.expire(self.poll.registry(), now);
-        let camera = self.play.is_none();
+        let camera = !self.playing();
         let (state, reason) = self.pipeline.state(now, camera);
         let healthy = state == crate::status::State::Running;
         let line = match &reason {
