@@ -222,6 +222,7 @@ fn scan_source(
             .with_record_length_limit(limit)
             .with_validate_chunk_crcs(true),
     );
+    let mut check = ChunkCheck::records();
     let mut topics: BTreeMap<u16, String> = BTreeMap::new();
     let mut ours = false;
     // The reader opens chunks itself, so their records arrive one by one.
@@ -236,6 +237,10 @@ fn scan_source(
                         Err(e) => return Err(io(e)),
                     }
                 };
+                check.feed(&buf[..n]).map_err(|detail| ReadError::Damaged {
+                    path: path.into(),
+                    detail,
+                })?;
                 reader.notify_read(n);
                 continue;
             }
@@ -386,5 +391,272 @@ impl Frame {
             .map(|d| d.frame)
             .or(self.blinkers.as_ref().map(|b| b.frame))
             .or(self.truth.as_ref().map(|t| t.frame))
+    }
+}
+
+/// Checks, as the bytes go to `mcap`'s `LinearReader`, that every record inside an
+/// uncompressed chunk lies within the chunk's records section. `mcap` 0.26 (the latest release)
+/// subtracts such a record's length from what is left of the chunk unchecked
+/// (`linear_reader.rs:745`): a panic with overflow checks, a wrapped count without. The check
+/// walks only record headers (no copy) and rejects the file before the reader sees the record.
+#[derive(Debug)]
+pub(crate) struct ChunkCheck {
+    state: CheckState,
+    /// Header bytes collected so far (at most [`CHUNK_FIXED`]).
+    buf: Vec<u8>,
+}
+
+/// Opcode of a chunk record.
+const OP_CHUNK: u8 = 0x06;
+/// Opcode of the footer (the end magic follows; nothing after it is walked).
+const OP_FOOTER: u8 = 0x02;
+/// Opcode and length in front of every record.
+const RECORD_HEADER: usize = 9;
+/// A chunk body's fields before its compression string: start and end time, uncompressed
+/// size, uncompressed CRC, the string's length.
+const CHUNK_FIXED: usize = 32;
+
+#[derive(Debug, Clone, Copy)]
+enum CheckState {
+    /// Skipping `left` bytes, then a top-level record header.
+    Skip { left: u64 },
+    /// A top-level record header.
+    Top,
+    /// A chunk's fixed fields; `len` = the chunk body's length.
+    ChunkFixed { len: u64 },
+    /// The compression string (`left` bytes) of a chunk whose body has `rest` bytes after it.
+    Compression { left: u64, rest: u64, empty: bool },
+    /// The records length of a chunk whose body has `rest` bytes from here.
+    RecordsLen { rest: u64, empty: bool },
+    /// Inside an uncompressed chunk: `remaining` bytes of records, `after` bytes after them.
+    Inner { remaining: u64, after: u64 },
+    /// Skipping an inner record's body.
+    InnerSkip {
+        left: u64,
+        remaining: u64,
+        after: u64,
+    },
+    /// Past the footer (or not walked further).
+    Done,
+}
+
+impl ChunkCheck {
+    /// A check of bytes that start at a record (no magic).
+    pub(crate) fn records() -> Self {
+        Self {
+            state: CheckState::Top,
+            buf: Vec::new(),
+        }
+    }
+
+    /// Collect header bytes up to `need`; true when complete.
+    fn collect(&mut self, data: &mut &[u8], need: usize) -> bool {
+        let take = (need - self.buf.len()).min(data.len());
+        self.buf.extend_from_slice(&data[..take]);
+        *data = &data[take..];
+        self.buf.len() == need
+    }
+
+    fn u64_at(&self, at: usize) -> u64 {
+        let mut b = [0u8; 8];
+        b.copy_from_slice(&self.buf[at..at + 8]);
+        u64::from_le_bytes(b)
+    }
+
+    /// Walk the next `data` bytes of the stream; an error says what is wrong.
+    pub(crate) fn feed(&mut self, mut data: &[u8]) -> Result<(), String> {
+        use CheckState::*;
+        while !data.is_empty() {
+            self.state = match self.state {
+                Done => return Ok(()),
+                Skip { left } => {
+                    let n = left.min(data.len() as u64);
+                    data = &data[n as usize..];
+                    if left == n {
+                        Top
+                    } else {
+                        Skip { left: left - n }
+                    }
+                }
+                InnerSkip {
+                    left,
+                    remaining,
+                    after,
+                } => {
+                    let n = left.min(data.len() as u64);
+                    data = &data[n as usize..];
+                    if left == n {
+                        Inner { remaining, after }
+                    } else {
+                        InnerSkip {
+                            left: left - n,
+                            remaining,
+                            after,
+                        }
+                    }
+                }
+                Top => {
+                    if !self.collect(&mut data, RECORD_HEADER) {
+                        return Ok(());
+                    }
+                    let (opcode, len) = (self.buf[0], self.u64_at(1));
+                    self.buf.clear();
+                    match opcode {
+                        OP_CHUNK => ChunkFixed { len },
+                        OP_FOOTER => Done,
+                        _ => Skip { left: len },
+                    }
+                }
+                ChunkFixed { len } => {
+                    if !self.collect(&mut data, CHUNK_FIXED) {
+                        return Ok(());
+                    }
+                    let clen = u64::from(u32::from_le_bytes([
+                        self.buf[28],
+                        self.buf[29],
+                        self.buf[30],
+                        self.buf[31],
+                    ]));
+                    self.buf.clear();
+                    let rest = (len.checked_sub(CHUNK_FIXED as u64))
+                        .and_then(|r| r.checked_sub(clen))
+                        .ok_or_else(|| {
+                            format!("a chunk of {len} bytes is shorter than its header")
+                        })?;
+                    Compression {
+                        left: clen,
+                        rest,
+                        empty: clen == 0,
+                    }
+                }
+                Compression { left, rest, empty } => {
+                    let n = left.min(data.len() as u64);
+                    data = &data[n as usize..];
+                    if left == n {
+                        RecordsLen { rest, empty }
+                    } else {
+                        Compression {
+                            left: left - n,
+                            rest,
+                            empty,
+                        }
+                    }
+                }
+                RecordsLen { rest, empty } => {
+                    if !self.collect(&mut data, 8) {
+                        return Ok(());
+                    }
+                    let records = self.u64_at(0);
+                    self.buf.clear();
+                    let after = rest
+                        .checked_sub(8)
+                        .and_then(|r| r.checked_sub(records))
+                        .ok_or_else(|| {
+                            format!("a chunk's records ({records} bytes) overrun the chunk")
+                        })?;
+                    if empty {
+                        Inner {
+                            remaining: records,
+                            after,
+                        }
+                    } else {
+                        Skip {
+                            left: records + after,
+                        }
+                    }
+                }
+                Inner { remaining, after } => {
+                    if remaining == 0 {
+                        Skip { left: after }
+                    } else {
+                        if !self.collect(&mut data, RECORD_HEADER) {
+                            return Ok(());
+                        }
+                        let len = self.u64_at(1);
+                        self.buf.clear();
+                        let remaining = len
+                            .checked_add(RECORD_HEADER as u64)
+                            .and_then(|l| remaining.checked_sub(l))
+                            .ok_or_else(|| {
+                                format!("a record of {len} bytes overruns its uncompressed chunk")
+                            })?;
+                        InnerSkip {
+                            left: len,
+                            remaining,
+                            after,
+                        }
+                    }
+                }
+            };
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Compression, FrameRecord, Image, RecordingMetadata, RecordingWriter};
+    use crate::{WriterSettings, FRAME_HEIGHT, FRAME_WIDTH};
+
+    /// The fuzzer's finding: an uncompressed chunk whose inner record claims more bytes than
+    /// the chunk holds. `mcap` 0.26 panics on it ("attempt to subtract with overflow").
+    const OVERFLOW: &[u8] =
+        include_bytes!("../../../fuzz/findings/mcap_reader-linear-reader-overflow");
+
+    #[test]
+    fn an_inner_record_overrunning_its_chunk_is_damage_not_a_panic() {
+        let path = Path::new("overflow.mcap");
+        let rec = Recording::from_bytes(path, OVERFLOW.to_vec()).unwrap();
+        let e = rec.scan(|_| Ok(())).unwrap_err();
+        assert!(
+            matches!(&e, ReadError::Damaged { detail, .. } if detail.contains("overruns")),
+            "{e}"
+        );
+        assert!(crate::info::Info::of(&rec).is_err());
+        let e = stream_frames(path, &mut &OVERFLOW[..], RECORD_LIMIT, |_| Ok(())).unwrap_err();
+        assert!(matches!(e, ReadError::Damaged { .. }), "{e}");
+        let mut out = std::io::Cursor::new(Vec::new());
+        // `review recover` keeps nothing of it, without panicking.
+        let _ = crate::recover::recover(path, OVERFLOW, &mut out);
+    }
+
+    /// A valid recording with uncompressed chunks passes the check however its bytes are cut.
+    #[test]
+    fn the_chunk_check_accepts_real_uncompressed_recordings_in_any_cut() {
+        let settings = WriterSettings {
+            compression: Compression::None,
+            image_every: 1,
+            sync_on_flush: false,
+            chunk_size: crate::config::MIN_CHUNK_SIZE,
+            ..Default::default()
+        };
+        let meta = RecordingMetadata::default();
+        let mut w =
+            RecordingWriter::new(std::io::Cursor::new(Vec::new()), &settings, &meta).unwrap();
+        for n in 0..8 {
+            let mut rec = FrameRecord {
+                frame: n,
+                log_time_ns: 1_000 + n * 16_666_667,
+                image: Some(Image::zeroed(FRAME_WIDTH, FRAME_HEIGHT)),
+                ..Default::default()
+            };
+            w.write_frame(&mut rec, 0, "").unwrap();
+        }
+        let bytes = w.finish().unwrap().into_inner();
+        for step in [1, 7, 9, 4096, bytes.len()] {
+            let mut c = ChunkCheck::records();
+            for part in bytes[mcap::MAGIC.len()..].chunks(step) {
+                c.feed(part).unwrap();
+            }
+        }
+        let rec = Recording::from_bytes(Path::new("ok.mcap"), bytes).unwrap();
+        let mut images = 0;
+        rec.frames(|f| {
+            images += usize::from(f.image.is_some());
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!(images, 8);
     }
 }

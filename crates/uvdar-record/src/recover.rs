@@ -216,6 +216,10 @@ fn next_record(buf: &[u8], pos: usize) -> Option<(u8, &[u8], usize)> {
 /// the size limit and CRC check of [`crate::read::RECORD_LIMIT`]: a corrupt length inside the
 /// chunk gives an error instead of a huge allocation.
 fn chunk_records(bytes: &[u8]) -> mcap::McapResult<Vec<Record<'static>>> {
+    // Inner records that overrun an uncompressed chunk would overflow `mcap`'s reader.
+    crate::read::ChunkCheck::records()
+        .feed(bytes)
+        .map_err(|_| mcap::McapError::UnexpectedEoc)?;
     let mut reader = LinearReader::new_with_options(
         LinearReaderOptions::default()
             .with_skip_start_magic(true)
