@@ -1,15 +1,15 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT OR Apache-2.0
 # A bounded coverage-guided fuzzing run (libFuzzer) of every outside-facing parser target in
-# fuzz/ (docs/fuzzing.md): 10 s each, under a minute in all after the build (the build itself
-# takes about 8 CPU-minutes from scratch). A target that
+# fuzz/ (docs/fuzzing.md): 6 s each for the six targets, under a minute in all after the build
+# (the build itself takes about 8 CPU-minutes from scratch). A target that
 # crashes, leaks past its limits or times out fails the step (its input is kept in
 # .lab/fuzz/artifacts/TARGET/).
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 LAB=${UVDAR_LAB:-$ROOT/.lab}
 cd "$ROOT"
-SECS=${UVDAR_FUZZ_SECONDS:-10}
+SECS=${UVDAR_FUZZ_SECONDS:-6}
 if ! rustup toolchain list | grep -q '^nightly'; then
     bash scripts/setup.d/60-nightly-fuzz.sh
 fi
@@ -20,9 +20,7 @@ if ! scripts/fuzz build >"$LAB/fuzz/build.log" 2>&1; then
     exit 1
 fi
 pass=0 fail=0
-# mcap_reader is left out until the mcap crate's LinearReader overflow it found is fixed
-# (fuzz/findings/, docs/fuzzing.md "Findings").
-for t in control_request config dma_disasm png_frame; do
+for t in control_request config mcap_reader dma_disasm png_frame replay_stream; do
     log=$LAB/fuzz/$t.log
     if scripts/fuzz run "$t" "$SECS" >"$log" 2>&1; then
         runs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo '?')

@@ -150,10 +150,14 @@ struct RawFrame {
 }
 
 /// A parsed stream line: time in seconds and nanoseconds, integer points.
-struct Frame {
-    t: f64,
-    ns: i64,
-    points: Vec<Point>,
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    /// The line's time (s).
+    pub t: f64,
+    /// The same in ns.
+    pub ns: i64,
+    /// The points, rounded as OpenCV rounds them.
+    pub points: Vec<Point>,
 }
 
 /// Everything loaded from the three input files.
@@ -195,13 +199,7 @@ fn load(a: &InputArgs) -> Result<Inputs, CliError> {
         .map_err(|e| CliError::bad_data(format!("{cfg_name}: {e}")))?;
     let text = read(&a.stream)?;
     let limit = a.frames.unwrap_or(usize::MAX);
-    let frames: Vec<Frame> = text
-        .lines()
-        .take(limit)
-        .enumerate()
-        .map(|(i, l)| parse_frame(l).map_err(|m| bad_line(&a.stream, i + 1, &m)))
-        .collect::<Result<_, _>>()?;
-    check_frames(&frames, usize::from(a.max_points))
+    let frames = parse_stream(&text, limit, usize::from(a.max_points))
         .map_err(|(i, m)| bad_line(&a.stream, i + 1, &m))?;
     Ok(Inputs {
         config,
@@ -213,6 +211,24 @@ fn load(a: &InputArgs) -> Result<Inputs, CliError> {
 
 fn bad_line(path: &Path, line: usize, msg: &str) -> CliError {
     CliError::bad_data(format!("{}:{line}: {msg}", path.display()))
+}
+
+/// The parser of `ht4d replay`'s stream (one `{"t": seconds, "points": [[x, y], …]}` per line):
+/// the first `lines` lines, each parsed, times strictly increasing, at most `max_points`
+/// points a line. On error: the 0-based line index and why.
+pub fn parse_stream(
+    text: &str,
+    lines: usize,
+    max_points: usize,
+) -> Result<Vec<Frame>, (usize, String)> {
+    let frames: Vec<Frame> = text
+        .lines()
+        .take(lines)
+        .enumerate()
+        .map(|(i, l)| parse_frame(l).map_err(|m| (i, m)))
+        .collect::<Result<_, _>>()?;
+    check_frames(&frames, max_points)?;
+    Ok(frames)
 }
 
 fn parse_frame(line: &str) -> Result<Frame, String> {
