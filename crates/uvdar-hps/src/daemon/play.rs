@@ -118,7 +118,8 @@ impl Player {
         requester: (ClientId, Option<u64>),
         waker: Arc<Waker>,
     ) -> Result<Self, ControlError> {
-        let source = open_source(path).map_err(|e| ControlError::invalid(error_chain(&e)))?;
+        let source =
+            open_source(path).map_err(|e| ControlError::invalid(crate::error::chain(&e)))?;
         let (tx, rx) = mpsc::sync_channel(QUEUE_FRAMES);
         let stop = Arc::new(AtomicBool::new(false));
         let reader = Reader {
@@ -349,7 +350,10 @@ impl Reader {
         loop {
             for f in &files {
                 let pixels = crate::input::load_frame_png(f).map_err(|e| {
-                    Halt::Failed(ControlError::new(ErrorCode::BadData, error_chain(&e)))
+                    Halt::Failed(ControlError::new(
+                        ErrorCode::BadData,
+                        crate::error::chain(&e),
+                    ))
                 })?;
                 if !self.send(Msg::Frame(pixels)) {
                     return Err(Halt::Stopped);
@@ -400,7 +404,10 @@ impl Reader {
         mut frame: impl FnMut(Vec<u8>) -> bool,
     ) -> Result<(), Halt> {
         let bad = |e: &dyn std::error::Error| {
-            Halt::Failed(ControlError::new(ErrorCode::BadData, error_chain(e)))
+            Halt::Failed(ControlError::new(
+                ErrorCode::BadData,
+                crate::error::chain(e),
+            ))
         };
         file.rewind().map_err(|e| bad(&e))?;
         let mut src = SizeGuard { file, len };
@@ -448,16 +455,4 @@ impl Read for SizeGuard<'_> {
         }
         self.file.read(buf)
     }
-}
-
-/// An error and its sources on one line.
-fn error_chain(e: &dyn std::error::Error) -> String {
-    let mut s = e.to_string();
-    let mut cur = e.source();
-    while let Some(c) = cur {
-        s.push_str(": ");
-        s.push_str(&c.to_string());
-        cur = c.source();
-    }
-    s
 }
