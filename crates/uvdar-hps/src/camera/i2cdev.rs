@@ -69,6 +69,9 @@ impl I2cDev {
 }
 
 impl I2cBus for I2cDev {
+    // check_transfer bounds a transfer to 16 messages of at most 255 bytes, so the lengths
+    // and the count fit the kernel's u16/u32 fields.
+    #[allow(clippy::cast_possible_truncation)]
     fn transfer(&mut self, addr: u8, msgs: &mut [I2cMsg<'_>]) -> Result<(), I2cError> {
         check_transfer(addr, msgs)?;
         let mut raw: Vec<RawMsg> = msgs
@@ -141,6 +144,10 @@ mod tests {
         let e = bus
             .transfer(0x48, &mut [I2cMsg::Write(&[0]), I2cMsg::Read(&mut b)])
             .unwrap_err();
-        assert!(matches!(e, I2cError::Transfer { addr: 0x48, .. }), "{e}");
+        assert!(
+            matches!(e, I2cError::Transfer { addr: 0x48, .. }),
+            "{e}",
+            e = crate::error::chain(&e)
+        );
     }
 }

@@ -169,20 +169,35 @@ struct Inputs {
 }
 
 fn read(path: &Path) -> Result<String, CliError> {
-    std::fs::read_to_string(path)
-        .map_err(|e| CliError::failure(format!("{}: cannot read: {e}", path.display())))
+    std::fs::read_to_string(path).map_err(|e| {
+        CliError::failure(format!(
+            "{}: cannot read: {e}",
+            path.display(),
+            e = crate::error::chain(&e)
+        ))
+    })
 }
 
 fn load(a: &InputArgs) -> Result<Inputs, CliError> {
     let cfg_name = a.config.display();
-    let raw: RawConfig = serde_json::from_str(&read(&a.config)?)
-        .map_err(|e| CliError::bad_data(format!("{cfg_name}:{}: {e}", e.line())))?;
+    let raw: RawConfig = serde_json::from_str(&read(&a.config)?).map_err(|e| {
+        CliError::bad_data(format!(
+            "{cfg_name}:{}: {e}",
+            e.line(),
+            e = crate::error::chain(&e)
+        ))
+    })?;
     let format = SequenceFormat {
         manchester: raw.manchester_code,
         strict: false,
     };
-    let sequences = parse_sequences(&read(&a.sequences)?, format)
-        .map_err(|e| CliError::bad_data(format!("{}: {e}", a.sequences.display())))?;
+    let sequences = parse_sequences(&read(&a.sequences)?, format).map_err(|e| {
+        CliError::bad_data(format!(
+            "{}: {e}",
+            a.sequences.display(),
+            e = crate::error::chain(&e)
+        ))
+    })?;
     let params = Params {
         accumulator_length: raw.accumulator_length,
         pitch_steps: raw.pitch_steps,
@@ -196,7 +211,7 @@ fn load(a: &InputArgs) -> Result<Inputs, CliError> {
         constructor_framerate: raw.constructor_framerate,
     };
     let config = Config::new(params, sequences)
-        .map_err(|e| CliError::bad_data(format!("{cfg_name}: {e}")))?;
+        .map_err(|e| CliError::bad_data(format!("{cfg_name}: {e}", e = crate::error::chain(&e))))?;
     let text = read(&a.stream)?;
     let limit = a.frames.unwrap_or(usize::MAX);
     let frames = parse_stream(&text, limit, usize::from(a.max_points))
@@ -232,7 +247,7 @@ pub fn parse_stream(
 }
 
 fn parse_frame(line: &str) -> Result<Frame, String> {
-    let raw: RawFrame = serde_json::from_str(line).map_err(|e| e.to_string())?;
+    let raw: RawFrame = serde_json::from_str(line).map_err(|e| crate::error::chain(&e))?;
     let ns = seconds_to_ns(raw.t).ok_or_else(|| format!("time {} is out of range", raw.t))?;
     let points = raw
         .points
@@ -242,7 +257,10 @@ fn parse_frame(line: &str) -> Result<Frame, String> {
             let (rx, ry) = (x.round_ties_even(), y.round_ties_even());
             let fits = |v: f64| v.is_finite() && v.abs() <= f64::from(i32::MAX);
             if fits(rx) && fits(ry) {
-                Ok(Point::new(rx as i32, ry as i32))
+                // Integral and within i32 (checked just above).
+                #[allow(clippy::cast_possible_truncation)]
+                let point = Point::new(rx as i32, ry as i32);
+                Ok(point)
             } else {
                 Err(format!("point [{x}, {y}] is out of range"))
             }
@@ -301,7 +319,7 @@ fn feed<E: Engine>(
     engine.insert_empty_frames(gaps);
     engine
         .insert_frame(&f.points)
-        .map_err(|e| bad_line(&inputs.stream, k + 1, &e.to_string()))?;
+        .map_err(|e| bad_line(&inputs.stream, k + 1, &crate::error::chain(&e)))?;
     Ok(gaps)
 }
 
@@ -339,7 +357,10 @@ fn quiet_pipe(e: std::io::Error) -> CliResult {
     if e.kind() == std::io::ErrorKind::BrokenPipe {
         Ok(())
     } else {
-        Err(CliError::failure(format!("stdout: {e}")))
+        Err(CliError::failure(format!(
+            "stdout: {e}",
+            e = crate::error::chain(&e)
+        )))
     }
 }
 
@@ -421,11 +442,7 @@ fn bench_with<E: Engine, O: Engine>(
 
 /// Nearest-rank percentile of sorted values (0 for none).
 fn percentile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return 0.0;
-    }
-    let rank = (q * sorted.len() as f64).ceil() as usize;
-    sorted[rank.clamp(1, sorted.len()) - 1]
+    crate::stats::nearest_rank(sorted, q).unwrap_or(0.0)
 }
 
 #[cfg(test)]
