@@ -162,7 +162,7 @@ pub fn decode_frame_png(path: &Path, bytes: Vec<u8>) -> Result<Vec<u8>, InputErr
     limits.max_alloc = Some(4 << 20);
     let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
         .with_guessed_format()
-        .map_err(|e| decode(e.to_string()))?;
+        .map_err(|e| decode(crate::error::chain(&e)))?;
     reader.limits(limits);
     let img = reader.decode().map_err(|e| match e {
         image::ImageError::Limits(_) => decode(format!(
@@ -208,16 +208,22 @@ mod tests {
         let e = read_regular(&fifo, 100).unwrap_err();
         assert!(
             matches!(e, InputError::NotRegular { kind: "fifo", .. }),
-            "{e}"
+            "{e}",
+            e = crate::error::chain(&e)
         );
         assert!(t.elapsed() < std::time::Duration::from_secs(1));
         let e = read_regular(Path::new("/dev/zero"), 100).unwrap_err();
         assert!(
             matches!(e, InputError::NotRegular { kind: "device", .. }),
-            "{e}"
+            "{e}",
+            e = crate::error::chain(&e)
         );
         let e = read_regular(d.path(), 100).unwrap_err();
-        assert!(matches!(e, InputError::NotRegular { .. }), "{e}");
+        assert!(
+            matches!(e, InputError::NotRegular { .. }),
+            "{e}",
+            e = crate::error::chain(&e)
+        );
         let big = d.path().join("big");
         std::fs::write(&big, vec![0u8; 101]).unwrap();
         assert!(matches!(
@@ -260,7 +266,11 @@ mod tests {
         let p = d.path().join("huge.png");
         std::fs::write(&p, png_claiming(20_000, 20_000)).unwrap();
         let e = load_frame_png(&p).unwrap_err();
-        assert!(e.to_string().contains("refused from the header"), "{e}");
+        assert!(
+            crate::error::chain(&e).contains("refused from the header"),
+            "{e}",
+            e = crate::error::chain(&e)
+        );
         let p = d.path().join("ok.png");
         std::fs::write(&p, png(752, 480)).unwrap();
         assert_eq!(load_frame_png(&p).unwrap().len(), 752 * 480);

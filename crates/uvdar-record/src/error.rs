@@ -17,7 +17,7 @@ pub enum RecordError {
         reason: &'static str,
     },
     /// The output directory or file could not be created.
-    #[error("cannot create recording {path}: {source}")]
+    #[error("cannot create recording {path}")]
     Create {
         /// The file or directory.
         path: PathBuf,
@@ -25,7 +25,7 @@ pub enum RecordError {
         source: std::io::Error,
     },
     /// The free space could not be read.
-    #[error("cannot read free space of {path}: {source}")]
+    #[error("cannot read free space of {path}")]
     FreeSpace {
         /// The directory.
         path: PathBuf,
@@ -41,7 +41,7 @@ pub enum RecordError {
         floor: u64,
     },
     /// Writing MCAP records failed (disk full, I/O error).
-    #[error("writing {path} failed: {source}")]
+    #[error("writing {path} failed")]
     Write {
         /// The file being written.
         path: PathBuf,
@@ -59,7 +59,7 @@ pub enum RecordError {
         height: u32,
     },
     /// The recorder thread could not be started.
-    #[error("cannot start the recorder thread: {source}")]
+    #[error("cannot start the recorder thread")]
     Spawn {
         /// The OS error.
         source: std::io::Error,

@@ -219,7 +219,7 @@ impl RecorderHandle {
         let reason = match &result {
             Ok(s) => s.reason.clone(),
             Err(e) => StopReason::WriteFailed {
-                message: e.to_string(),
+                message: error_report::chain(&e),
             },
         };
         self.shared.set_state(RecorderState::Stopped { reason });

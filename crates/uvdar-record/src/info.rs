@@ -111,7 +111,7 @@ impl Info {
                         path: rec.path().into(),
                         topic: topic.name(),
                         sequence,
-                        detail: e.to_string(),
+                        detail: error_report::chain(&e),
                     };
                     match topic {
                         Topic::Detections => info.frames += 1,

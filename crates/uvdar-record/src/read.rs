@@ -22,7 +22,7 @@ pub const RECORD_LIMIT: usize = 256 << 20;
 #[derive(Debug, thiserror::Error)]
 pub enum ReadError {
     /// The file could not be read at all.
-    #[error("cannot read {path}: {source}")]
+    #[error("cannot read {path}")]
     Io {
         /// The file.
         path: PathBuf,
@@ -185,7 +185,7 @@ pub fn stream_frames(
 fn damaged(path: &Path, e: &mcap::McapError) -> ReadError {
     ReadError::Damaged {
         path: path.into(),
-        detail: e.to_string(),
+        detail: error_report::chain(&e),
     }
 }
 
@@ -297,7 +297,7 @@ fn decode_message(
         path: path.into(),
         topic: topic.name(),
         sequence,
-        detail: e.to_string(),
+        detail: error_report::chain(&e),
     })
 }
 
@@ -611,11 +611,16 @@ mod tests {
         let e = rec.scan(|_| Ok(())).unwrap_err();
         assert!(
             matches!(&e, ReadError::Damaged { detail, .. } if detail.contains("overruns")),
-            "{e}"
+            "{e}",
+            e = error_report::chain(&e)
         );
         assert!(crate::info::Info::of(&rec).is_err());
         let e = stream_frames(path, &mut &OVERFLOW[..], RECORD_LIMIT, |_| Ok(())).unwrap_err();
-        assert!(matches!(e, ReadError::Damaged { .. }), "{e}");
+        assert!(
+            matches!(e, ReadError::Damaged { .. }),
+            "{e}",
+            e = error_report::chain(&e)
+        );
         let mut out = std::io::Cursor::new(Vec::new());
         // `review recover` keeps nothing of it, without panicking.
         let _ = crate::recover::recover(path, OVERFLOW, &mut out);

@@ -285,7 +285,7 @@ impl<S: Storage> Recorder<S> {
             .unwrap_or_default();
         let err = RecordError::Write { path, source };
         self.stopped = Some(StopReason::WriteFailed {
-            message: err.to_string(),
+            message: error_report::chain(&err),
         });
         // The file is torn: no finish (it would fail the same way); `recover` salvages it.
         if let Some(open) = self.open.take() {

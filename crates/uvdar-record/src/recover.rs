@@ -135,7 +135,7 @@ pub fn recover<W: Write + Seek>(
         .library(concat!("uvdar-record recover ", env!("CARGO_PKG_VERSION")));
     let fail = |e: mcap::McapError| ReadError::Damaged {
         path: path.into(),
-        detail: e.to_string(),
+        detail: error_report::chain(&e),
     };
     let mut out = Out {
         writer: options.create(output).map_err(fail)?,
@@ -167,7 +167,10 @@ pub fn recover<W: Write + Seek>(
             Ok(r) => r,
             Err(e) => {
                 stop(
-                    format!("record at byte {pos} does not parse: {e}"),
+                    format!(
+                        "record at byte {pos} does not parse: {e}",
+                        e = error_report::chain(&e)
+                    ),
                     &mut report,
                 );
                 break;
@@ -181,7 +184,10 @@ pub fn recover<W: Write + Seek>(
                 }
                 Err(e) => {
                     stop(
-                        format!("chunk at byte {pos} is incomplete: {e}"),
+                        format!(
+                            "chunk at byte {pos} is incomplete: {e}",
+                            e = error_report::chain(&e)
+                        ),
                         &mut report,
                     );
                     break;

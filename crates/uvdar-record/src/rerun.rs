@@ -23,7 +23,7 @@ use crate::writer::{RecordingWriter, Topic};
 #[derive(Debug, thiserror::Error)]
 pub enum RerunError {
     /// The configuration file could not be read.
-    #[error("cannot read {path}: {source}")]
+    #[error("cannot read {path}")]
     Io {
         /// The file.
         path: PathBuf,
@@ -39,7 +39,7 @@ pub enum RerunError {
         detail: String,
     },
     /// The sequence file is malformed.
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Sequences {
         /// The sequence file.
         path: PathBuf,
@@ -47,7 +47,7 @@ pub enum RerunError {
         source: ht4d::SequenceError,
     },
     /// The tracker parameters are invalid.
-    #[error("tracker parameters: {source}")]
+    #[error("tracker parameters")]
     Params {
         /// The tracker's error.
         source: ht4d::ConfigError,
@@ -56,7 +56,7 @@ pub enum RerunError {
     #[error(transparent)]
     Read(#[from] ReadError),
     /// Writing the output failed.
-    #[error("writing the output failed: {source}")]
+    #[error("writing the output failed")]
     Write {
         /// The MCAP/IO error.
         source: mcap::McapError,
@@ -114,14 +114,14 @@ impl RerunConfig {
         };
         let table: toml::Table = text
             .parse()
-            .map_err(|e: toml::de::Error| syntax(e.to_string()))?;
+            .map_err(|e: toml::de::Error| syntax(error_report::chain(&e)))?;
         let Some(tracker) = table.get("tracker").cloned() else {
             return Err(syntax("missing [tracker] table".into()));
         };
         let file = File {
             tracker: tracker
                 .try_into()
-                .map_err(|e: toml::de::Error| syntax(e.to_string()))?,
+                .map_err(|e: toml::de::Error| syntax(error_report::chain(&e)))?,
         };
         let t = file.tracker;
         let d = Params::default();
@@ -204,7 +204,7 @@ fn blinkers_of(results: &ht4d::Results) -> Vec<BlinkerRecord> {
 }
 
 fn output_failed(slot: &mut Option<mcap::McapError>, e: mcap::McapError) -> ReadError {
-    let detail = e.to_string();
+    let detail = error_report::chain(&e);
     *slot = Some(e);
     ReadError::Damaged {
         path: "output".into(),
@@ -279,7 +279,7 @@ pub fn rerun<W: Write + Seek>(
                     path: input.path().into(),
                     topic: Topic::Detections.name(),
                     sequence,
-                    detail: e.to_string(),
+                    detail: error_report::chain(&e),
                 })?;
                 out.write_raw(Topic::Detections, log_time, data)
                     .map_err(&mut fail)?;

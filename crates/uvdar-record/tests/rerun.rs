@@ -162,6 +162,7 @@ fn bad_rerun_configs_are_refused_with_the_file_named() {
         std::fs::write(dir.path().join("s.txt"), "1,0,1,1\n").expect("seq");
         std::fs::write(&p, text).expect("write");
         let err = RerunConfig::load(&p).expect_err(text);
-        assert!(err.to_string().contains(want), "{text:?}: {err}");
+        let message = error_report::chain(&err);
+        assert!(message.contains(want), "{text:?}: {message}");
     }
 }

@@ -35,7 +35,7 @@ impl<B: Backend> Daemon<B> {
                 "pid": std::process::id(),
             })),
             Command::Status(_) => serde_json::to_value(self.status(now))
-                .map_err(|e| ControlError::failed(e.to_string())),
+                .map_err(|e| ControlError::failed(crate::error::chain(&e))),
             Command::ThresholdGet(_) => Ok(thresholds_json(self.thresholds)),
             Command::ThresholdSet(a) => self.cmd_threshold_set(a),
             Command::RecordStart(a) => self.cmd_record_start(a),
@@ -82,7 +82,7 @@ impl<B: Backend> Daemon<B> {
         let t = self
             .thresholds
             .with(a.marker, a.diff, a.sun)
-            .map_err(|e| ControlError::invalid(e.to_string()))?;
+            .map_err(|e| ControlError::invalid(crate::error::chain(&e)))?;
         self.apply_thresholds(t)
             .map_err(|e| ControlError::failed(crate::error::chain(&e)))?;
         Ok(thresholds_json(t))

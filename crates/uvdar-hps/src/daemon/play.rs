@@ -131,7 +131,12 @@ impl Player {
         std::thread::Builder::new()
             .name("uvdar-play".into())
             .spawn(move || reader.run(source))
-            .map_err(|e| ControlError::failed(format!("cannot start the replay reader: {e}")))?;
+            .map_err(|e| {
+                ControlError::failed(format!(
+                    "cannot start the replay reader: {e}",
+                    e = crate::error::chain(&e)
+                ))
+            })?;
         let interval = fps
             .filter(|f| *f > 0.0)
             .map(|f| Duration::from_secs_f64(1.0 / f));
@@ -326,8 +331,13 @@ impl Reader {
     fn run_png(&self, dir: &Path) -> Result<(), Halt> {
         let invalid = |m: String| Halt::Failed(ControlError::invalid(m));
         let mut files = Vec::new();
-        let entries = std::fs::read_dir(dir)
-            .map_err(|e| invalid(format!("cannot read {}: {e}", dir.display())))?;
+        let entries = std::fs::read_dir(dir).map_err(|e| {
+            invalid(format!(
+                "cannot read {}: {e}",
+                dir.display(),
+                e = crate::error::chain(&e)
+            ))
+        })?;
         for e in entries.filter_map(Result::ok) {
             // Regular files only (the entry's own type: a link is not followed out).
             if !e.file_type().is_ok_and(|t| t.is_file()) {
@@ -431,7 +441,7 @@ impl Reader {
             // The read error's text already holds its cause.
             Err(e) => Err(Halt::Failed(ControlError::new(
                 ErrorCode::BadData,
-                e.to_string(),
+                crate::error::chain(&e),
             ))),
         }
     }
