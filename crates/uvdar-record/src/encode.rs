@@ -16,10 +16,18 @@ use crate::writer::Topic;
 
 /// `frame_id` of the camera image (and its annotations).
 pub const CAMERA_FRAME_ID: &str = "uvdar_camera";
+/// Its length, as the one-byte protobuf length prefix (checked at compile time).
+const CAMERA_FRAME_ID_LEN: u8 = {
+    assert!(CAMERA_FRAME_ID.len() < 0x80);
+    #[allow(clippy::cast_possible_truncation)]
+    let len = CAMERA_FRAME_ID.len() as u8;
+    len
+};
 
 /// A log time in nanoseconds as a protobuf timestamp.
 pub fn timestamp(ns: u64) -> Timestamp {
     // Both parts fit: u64 ns / 1e9 < 2^35 and the remainder < 1e9.
+    #[allow(clippy::cast_possible_truncation, clippy::cast_possible_wrap)]
     Timestamp {
         seconds: (ns / 1_000_000_000) as i64,
         nanos: (ns % 1_000_000_000) as i32,
@@ -64,10 +72,10 @@ impl StackBuf {
 
 fn put_varint(out: &mut StackBuf, mut v: u64) {
     while v >= 0x80 {
-        out.push((v as u8) | 0x80);
+        out.push(v.to_le_bytes()[0] | 0x80);
         v >>= 7;
     }
-    out.push(v as u8);
+    out.push(v.to_le_bytes()[0]);
 }
 
 /// Encodes `foxglove.RawImage` (mono8) in place: the header is written into the image's
@@ -82,11 +90,11 @@ pub fn raw_image_in_place(image: &mut Image, log_time_ns: u64) -> &[u8] {
     let mut ts_bytes = StackBuf::new();
     if ts.seconds != 0 {
         ts_bytes.push(0x08);
-        put_varint(&mut ts_bytes, ts.seconds as u64);
+        put_varint(&mut ts_bytes, u64::try_from(ts.seconds).unwrap_or(0));
     }
     if ts.nanos != 0 {
         ts_bytes.push(0x10);
-        put_varint(&mut ts_bytes, ts.nanos as u64);
+        put_varint(&mut ts_bytes, u64::try_from(ts.nanos).unwrap_or(0));
     }
     head.push(0x0a);
     put_varint(&mut head, ts_bytes.len as u64);
@@ -101,7 +109,7 @@ pub fn raw_image_in_place(image: &mut Image, log_time_ns: u64) -> &[u8] {
     head.push(0x2d);
     head.extend_from_slice(&image.width().to_le_bytes());
     head.push(0x3a);
-    head.push(CAMERA_FRAME_ID.len() as u8);
+    head.push(CAMERA_FRAME_ID_LEN);
     head.extend_from_slice(CAMERA_FRAME_ID.as_bytes());
     head.push(0x32);
     put_varint(&mut head, image.pixels().len() as u64);

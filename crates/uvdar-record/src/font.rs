@@ -28,12 +28,12 @@ pub fn draw_text(text: &str, x: i32, y: i32, scale: i32, mut set: impl FnMut(i32
     let mut cx = x;
     for c in text.chars() {
         let rows = glyph(c).or_else(|| glyph('?')).unwrap_or([0; 5]);
-        for (ry, row) in rows.iter().enumerate() {
+        for (ry, row) in (0i32..).zip(rows.iter()) {
             for col in 0..3 {
                 if row & (0b100 >> col) != 0 {
                     for dy in 0..scale {
                         for dx in 0..scale {
-                            set(cx + col * scale + dx, y + ry as i32 * scale + dy);
+                            set(cx + col * scale + dx, y + ry * scale + dy);
                         }
                     }
                 }

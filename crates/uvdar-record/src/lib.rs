@@ -12,6 +12,17 @@
 //! (annotated PNGs, contact sheets) and [`rerun`] (HT4D again over recorded detections).
 //! Channels, settings and crash safety are described in `docs/recordings.md`.
 
+// The board is 32-bit: every narrowing or sign-changing cast is checked (issue 14); the few
+// that remain say why they cannot lose bits. Test code is exempt.
+#![cfg_attr(
+    not(test),
+    warn(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_possible_wrap
+    )
+)]
+
 pub mod channels;
 pub mod config;
 pub mod encode;

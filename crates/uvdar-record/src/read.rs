@@ -440,6 +440,13 @@ enum CheckState {
     Done,
 }
 
+/// Drop up to `left` bytes from the front of `data`; how many were dropped.
+fn skip(data: &mut &[u8], left: u64) -> u64 {
+    let n = usize::try_from(left).map_or(data.len(), |l| l.min(data.len()));
+    *data = &data[n..];
+    n as u64
+}
+
 impl ChunkCheck {
     /// A check of bytes that start at a record (no magic).
     pub(crate) fn records() -> Self {
@@ -470,8 +477,7 @@ impl ChunkCheck {
             self.state = match self.state {
                 Done => return Ok(()),
                 Skip { left } => {
-                    let n = left.min(data.len() as u64);
-                    data = &data[n as usize..];
+                    let n = skip(&mut data, left);
                     if left == n {
                         Top
                     } else {
@@ -483,8 +489,7 @@ impl ChunkCheck {
                     remaining,
                     after,
                 } => {
-                    let n = left.min(data.len() as u64);
-                    data = &data[n as usize..];
+                    let n = skip(&mut data, left);
                     if left == n {
                         Inner { remaining, after }
                     } else {
@@ -530,8 +535,7 @@ impl ChunkCheck {
                     }
                 }
                 Compression { left, rest, empty } => {
-                    let n = left.min(data.len() as u64);
-                    data = &data[n as usize..];
+                    let n = skip(&mut data, left);
                     if left == n {
                         RecordsLen { rest, empty }
                     } else {

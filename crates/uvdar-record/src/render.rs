@@ -27,6 +27,8 @@ pub enum RenderError {
 }
 
 fn rgb8(c: (f64, f64, f64)) -> Rgb<u8> {
+    // Clamped to 0..=255 first.
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let q = |v: f64| (v.clamp(0.0, 1.0) * 255.0).round() as u8;
     Rgb([q(c.0), q(c.1), q(c.2)])
 }
@@ -86,6 +88,8 @@ pub fn annotate(frame: &Frame) -> Result<Option<RgbImage>, RenderError> {
     });
     if let Some(t) = &frame.truth {
         for e in t.emitters.iter().filter(|e| e.visible) {
+            // `as` saturates: an emitter far outside the image is drawn nowhere.
+            #[allow(clippy::cast_possible_truncation)]
             cross(
                 &mut img,
                 e.x.round() as i32,
@@ -138,7 +142,10 @@ pub fn half(img: &RgbImage) -> RgbImage {
                 *a += u32::from(v);
             }
         }
-        Rgb(acc.map(|v| (v / 4) as u8))
+        // The mean of four bytes is a byte.
+        #[allow(clippy::cast_possible_truncation)]
+        let mean = acc.map(|v| (v / 4) as u8);
+        Rgb(mean)
     })
 }
 
@@ -146,16 +153,17 @@ pub fn half(img: &RgbImage) -> RgbImage {
 pub fn sheet(thumbs: &[RgbImage], columns: u32) -> Option<RgbImage> {
     let first = thumbs.first()?;
     let (tw, th) = (first.width(), first.height());
-    let columns = columns.clamp(1, thumbs.len() as u32);
-    let rows = (thumbs.len() as u32).div_ceil(columns);
+    let count = u32::try_from(thumbs.len()).ok()?;
+    let columns = columns.clamp(1, count);
+    let rows = count.div_ceil(columns);
     let gap = 4;
     let mut out = RgbImage::from_pixel(
         columns * (tw + gap) + gap,
         rows * (th + gap) + gap,
         Rgb([24, 24, 32]),
     );
-    for (i, t) in thumbs.iter().enumerate() {
-        let (col, row) = (i as u32 % columns, i as u32 / columns);
+    for (i, t) in (0u32..).zip(thumbs) {
+        let (col, row) = (i % columns, i / columns);
         let (ox, oy) = (gap + col * (tw + gap), gap + row * (th + gap));
         for (x, y, p) in t.enumerate_pixels() {
             if x < tw && y < th {

@@ -284,7 +284,8 @@ pub fn rerun<W: Write + Seek>(
                 out.write_raw(Topic::Detections, log_time, data)
                     .map_err(&mut fail)?;
                 let inside = |p: &&uvdar::Point| {
-                    p.x >= 0 && p.y >= 0 && (p.x as u32) < w && (p.y as u32) < h
+                    u32::try_from(p.x).is_ok_and(|x| x < w)
+                        && u32::try_from(p.y).is_ok_and(|y| y < h)
                 };
                 let points: Vec<ht4d::Point> = d
                     .markers

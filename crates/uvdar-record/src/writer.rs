@@ -135,8 +135,10 @@ fn lz4_level(acceleration: u32) -> u32 {
     if acceleration <= 1 {
         0
     } else {
-        // acceleration ≤ MAX_LZ4_ACCELERATION (validated), so the negation cannot overflow.
-        (-(acceleration.min(i32::MAX as u32) as i32)) as u32
+        // The level is `-acceleration` in two's complement (see above); an acceleration beyond
+        // i32 (refused by validation anyway) is clamped to i32::MAX.
+        let level = -i32::try_from(acceleration).unwrap_or(i32::MAX);
+        u32::from_ne_bytes(level.to_ne_bytes())
     }
 }
 
