@@ -276,15 +276,20 @@ impl Config {
 
     /// `hough_thresh`: the minimum flattened value of a Hough peak, `trunc(M·0.5)`.
     pub fn hough_thresh(&self) -> u32 {
-        // M ≤ 64, so the truncating conversion of the exact half is lossless.
-        (self.params.accumulator_length as f64 * 0.5) as u32
+        // M ≤ 64 (validated), so the truncating conversion of the exact half is lossless.
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let thresh = (self.params.accumulator_length as f64 * 0.5) as u32;
+        thresh
     }
 }
 
 /// `round(3·framerate/10)` with C `round` semantics, or `None` if it is not a positive integer.
 fn frame_scale_of(framerate: f64) -> Option<u32> {
     let scaled = (3.0 * framerate / 10.0).round();
-    (scaled.is_finite() && scaled >= 1.0 && scaled <= f64::from(u16::MAX)).then_some(scaled as u32)
+    // The checks bound `scaled` to the integers 1..=65535 before it is converted.
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let scale = scaled as u32;
+    (scaled.is_finite() && scaled >= 1.0 && scaled <= f64::from(u16::MAX)).then_some(scale)
 }
 
 #[cfg(test)]

@@ -129,7 +129,8 @@ impl Core {
             self.config.params().image_width,
             self.config.params().image_height,
         );
-        let outside = |p: &Point| p.x < 0 || p.y < 0 || p.x as u32 >= w || p.y as u32 >= h;
+        let inside = |c: i32, side: u32| u32::try_from(c).is_ok_and(|c| c < side);
+        let outside = |p: &Point| !(inside(p.x, w) && inside(p.y, h));
         if let Some((index, p)) = points.iter().enumerate().find(|(_, p)| outside(p)) {
             return Err(FrameError::PointOutsideImage {
                 index,
@@ -151,6 +152,8 @@ impl Core {
     }
 
     /// Assemble the results: visible points, then `peaks` (position, flattened value).
+    // Casts: the origins are validated image points (0 ≤ x < w, 0 ≤ y < h).
+    #[allow(clippy::cast_sign_loss)]
     pub fn finish(
         &mut self,
         expected_matches: usize,
@@ -208,6 +211,13 @@ impl Core {
 }
 
 /// Zero `values` on the (2r+1)² square around `(x, y)`, clipped to the `w`×`h` image.
+// Casts: x0, y0 are clamped to ≥ 0 and x1, y1 checked ≥ them before conversion; all are below an
+// image side ≤ 2^14, which fits every integer type used.
+#[allow(
+    clippy::cast_possible_truncation,
+    clippy::cast_sign_loss,
+    clippy::cast_possible_wrap
+)]
 pub(crate) fn zero_square(values: &mut [u32], w: usize, h: usize, x: i32, y: i32, r: u32) {
     let r = i64::from(r);
     let (x, y) = (i64::from(x), i64::from(y));

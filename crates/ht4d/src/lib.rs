@@ -22,6 +22,20 @@
 //!
 //! The crate does no I/O; [`parse_sequences`] takes the file's text.
 #![forbid(unsafe_code)]
+// The board is 32-bit: every narrowing or sign-changing cast is checked (issue 14); the few
+// that remain say why they cannot lose bits. Test code is exempt. The hot path allows them per
+// function, each with a comment naming its bound; the bounds all come from `Config` validation:
+// image sides ≤ `MAX_IMAGE_SIDE` = 2^14 (coordinates fit i32 both ways, pixel indices < 2^28),
+// mask width ≤ `MAX_MASK_WIDTH` = 1023, M ≤ `MAX_ACCUMULATOR_LENGTH` = 64, cells ≤ `MAX_CELLS`
+// = 256 (cell indices fit u8).
+#![cfg_attr(
+    not(test),
+    warn(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_possible_wrap
+    )
+)]
 
 mod accumulator;
 pub mod config;

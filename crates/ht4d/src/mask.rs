@@ -62,6 +62,13 @@ pub struct Masks {
 
 impl Masks {
     /// Build the masks for `config` exactly as the reference does.
+    // Casts: mask offsets |dx|, |dy| ≤ center < mask width ≤ 1023 (fit i16/i32), cell indices <
+    // 256 (fit u8); the f64→f32 narrowing of radius and angle is the reference's float type.
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_possible_wrap
+    )]
     pub fn new(config: &Config, tables: &Tables) -> Self {
         let p = config.params();
         let c = tables.center as i32;

@@ -52,6 +52,13 @@ impl ReferenceEngine {
     }
 
     /// §5: every point of age t votes with mask layer t.
+    // Casts: image sides ≤ 2^14 fit i32 and pixel indices are computed from in-image
+    // (non-negative) points.
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_possible_wrap
+    )]
     fn vote(&mut self) {
         let (w, h) = (
             self.core.config.width() as i32,
@@ -74,6 +81,8 @@ impl ReferenceEngine {
     }
 
     /// §6: per touched pixel, the first strictly greatest cell.
+    // Casts: cell indices z < cells ≤ 256 fit u8.
+    #[allow(clippy::cast_possible_truncation)]
     fn flatten(&mut self) -> FlatStats {
         let pixels = self.maxima.len();
         let mut stats = FlatStats::new();
@@ -97,6 +106,8 @@ impl ReferenceEngine {
     }
 
     /// §8: greedy peak search over touched pixels.
+    // Casts: pixel indices < w·h ≤ 2^28, so x, y < 2^14 fit i32.
+    #[allow(clippy::cast_possible_truncation, clippy::cast_possible_wrap)]
     fn search_peaks(&mut self, expected_matches: usize) {
         let (w, h) = (self.core.config.width(), self.core.config.height());
         let r = self.core.config.params().nullify_radius;

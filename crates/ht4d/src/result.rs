@@ -22,9 +22,12 @@ impl Signal {
         } else {
             (1u64 << len) - 1
         };
+        // len ≤ 64 (clamped above).
+        #[allow(clippy::cast_possible_truncation)]
+        let len = len as u8;
         Self {
             by_age: by_age & mask,
-            len: len as u8,
+            len,
         }
     }
 
@@ -36,10 +39,10 @@ impl Signal {
             .enumerate()
             .filter(|(_, &b)| b)
             .fold(0u64, |acc, (i, _)| acc | 1 << (len - 1 - i));
-        Self {
-            by_age,
-            len: len as u8,
-        }
+        // len ≤ 64 (clamped above).
+        #[allow(clippy::cast_possible_truncation)]
+        let len = len as u8;
+        Self { by_age, len }
     }
 
     /// Number of bits (the accumulator size when it was retrieved).
@@ -123,7 +126,8 @@ pub struct Track {
 impl Track {
     /// The id as upstream reports it: the index, or −1 for no match.
     pub fn id_raw(&self) -> i64 {
-        self.id.map_or(-1, |i| i as i64)
+        // Ids index the sequence set, which is far below i64::MAX entries.
+        self.id.map_or(-1, |i| i64::try_from(i).unwrap_or(i64::MAX))
     }
 }
 

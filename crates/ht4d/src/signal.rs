@@ -42,6 +42,8 @@ pub struct Retriever {
 }
 
 /// `atan2` of the component means, each rounded half to even to an int (OpenCV saturate cast).
+// Casts: float → int `as` saturates, which is OpenCV's saturate cast the reference specifies.
+#[allow(clippy::cast_possible_truncation)]
 fn ang_mean(sum_x: i64, sum_y: i64, n: usize) -> f64 {
     let mx = (sum_x as f64 / n as f64).round_ties_even() as i32;
     let my = (sum_y as f64 / n as f64).round_ties_even() as i32;
@@ -50,6 +52,9 @@ fn ang_mean(sum_x: i64, sum_y: i64, n: usize) -> f64 {
 
 impl Retriever {
     /// Retrieve the signal at `origin`, using cell index `z0` (`P·yaw + pitch`).
+    // Casts: float → int `as` truncates and saturates, the reference's C conversion; radii are
+    // bounded by the mask (≤ 1023).
+    #[allow(clippy::cast_possible_truncation)]
     pub fn retrieve(
         &mut self,
         acc: &Accumulator,
@@ -156,6 +161,8 @@ impl Retriever {
     }
 
     /// `(angMean(A), angMean(B))` over the current accepted list (non-empty).
+    // Casts: frame ages t < M ≤ 64.
+    #[allow(clippy::cast_possible_wrap)]
     fn means(&self) -> (f64, f64) {
         let n = self.accepted.len();
         let (mut ax, mut ay, mut br, mut bt) = (0i64, 0i64, 0i64, 0i64);

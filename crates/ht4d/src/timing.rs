@@ -10,8 +10,11 @@
 /// `None` for non-finite or out-of-range values.
 pub fn seconds_to_ns(t: f64) -> Option<i64> {
     let ns = (t * 1e9).round();
-    // i64::MAX as f64 rounds up to 2^63, so the upper bound is exclusive.
-    (ns.is_finite() && ns >= i64::MIN as f64 && ns < i64::MAX as f64).then_some(ns as i64)
+    // i64::MAX as f64 rounds up to 2^63, so the upper bound is exclusive; within the bounds the
+    // rounded value converts exactly.
+    #[allow(clippy::cast_possible_truncation)]
+    let whole = ns as i64;
+    (ns.is_finite() && ns >= i64::MIN as f64 && ns < i64::MAX as f64).then_some(whole)
 }
 
 /// The timestamp/gap state of blink_processor.
@@ -61,7 +64,9 @@ impl TimingFeeder {
         if dt > 1.5 / self.framerate_estimate {
             // Float-to-int `as` truncates and saturates (NaN → 0), so a huge gap cannot wrap.
             let frames = (dt * self.framerate_estimate + 0.5).trunc() - 1.0;
-            n = frames as u64;
+            #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+            let frames = frames as u64;
+            n = frames;
         }
         self.last_sample_ns = stamp_ns;
         n

@@ -71,6 +71,13 @@ pub struct Tracker {
 
 impl Tracker {
     /// Build the tracker (resolution set, accumulator empty, as blink_processor leaves it).
+    // Casts: mask center ≤ 1023, dx + center ≥ 0 within the mask, table lengths < M × mask width²
+    // < 2^27.
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_possible_wrap
+    )]
     pub fn new(config: Config) -> Self {
         let core = Core::new(config);
         let shift = core.config.cells().next_power_of_two().trailing_zeros();
@@ -116,6 +123,12 @@ impl Tracker {
     }
 
     /// The encoded mask run of layer `t`, row offset `dy`.
+    // Casts: dy + center ≥ 0 is a mask row (< 1023); frame t < M ≤ 64.
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_possible_wrap
+    )]
     fn run(&self, t: usize, dy: i32) -> (usize, usize) {
         let rows = self.core.tables.mask_width;
         let k = t * (rows + 1) + (dy + self.core.tables.center as i32) as usize;
@@ -124,6 +137,8 @@ impl Tracker {
 
     /// Collect the voting pairs (layer 0 is empty: the newest frame never votes), sorted by
     /// first row. Returns the largest possible count of one cell.
+    // Casts: frame ages t < M ≤ 64; image height ≤ 2^14 fits i32.
+    #[allow(clippy::cast_possible_truncation, clippy::cast_possible_wrap)]
     fn collect_pairs(&mut self) -> u32 {
         let h = self.core.config.height() as i32;
         self.pairs.clear();
@@ -148,6 +163,13 @@ impl Tracker {
     }
 
     /// Vote and flatten every row; fills the index matrix, the candidates and the stats.
+    // Casts: image sides ≤ 2^14 fit i32, pixel indices < 2^28 fit u32, cell indices z < 256 fit
+    // u8; rows and columns are in-image (non-negative) when they index.
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_possible_wrap
+    )]
     fn vote_and_flatten(&mut self, stats: &mut Option<FlatStats>) {
         let max_count = self.collect_pairs();
         if self.counts.is_empty() {
@@ -249,6 +271,8 @@ impl Tracker {
     }
 
     /// Zero the candidates on the (2r+1)² square around `(x, y)`.
+    // Casts: y0 is clamped ≥ 0; pixel indices < 2^28 and w ≤ 2^14 fit i64.
+    #[allow(clippy::cast_sign_loss, clippy::cast_possible_wrap)]
     fn suppress(cands: &mut [Candidate], w: usize, x: i32, y: i32, r: u32) {
         let r = i64::from(r);
         let (x0, x1) = (i64::from(x) - r, i64::from(x) + r);
@@ -270,6 +294,8 @@ impl Tracker {
     }
 
     /// §7 step 4 and §8 on the candidate list.
+    // Casts: pixel indices < w·h ≤ 2^28, so x, y < 2^14 fit i32.
+    #[allow(clippy::cast_possible_truncation, clippy::cast_possible_wrap)]
     fn search_peaks(&mut self, expected_matches: usize) {
         let w = self.core.config.width();
         let r = self.core.config.params().nullify_radius;
@@ -305,6 +331,9 @@ impl Tracker {
 /// this loop's operands onto the stack (28 instead of 21 armv7 instructions per vote); the call
 /// costs a few instructions per mask row.
 #[inline(never)]
+// Casts: the offsets in `run` are `(dx + center) << shift | z` < 1023 · 2^8 < 2^18 (see
+// `Tracker::new`), so they fit isize; `base + off` is a slot of `counts`, hence non-negative.
+#[allow(clippy::cast_sign_loss, clippy::cast_possible_wrap)]
 fn vote_run<C: Slots + ?Sized, R: Slots + ?Sized>(
     run: &[u32],
     base: isize,

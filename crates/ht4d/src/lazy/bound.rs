@@ -86,6 +86,8 @@ impl HotBlocks {
     }
 
     /// The hot block columns of block row `by`, ascending.
+    // Casts: `by` is a non-negative block row (< image side ≤ 2^14).
+    #[allow(clippy::cast_sign_loss)]
     pub fn row(&self, by: i32) -> &[u32] {
         match (self.start.get(by as usize), self.start.get(by as usize + 1)) {
             (Some(&s), Some(&e)) => &self.xs[s as usize..e as usize],
@@ -121,6 +123,8 @@ pub(crate) struct BlockBound {
 
 impl BlockBound {
     /// The bound over blocks of `1 << shift` pixels square.
+    // Casts: table lengths are at most M × mask width² ≤ 64 × 1023² < 2^27 entries.
+    #[allow(clippy::cast_possible_truncation)]
     pub fn new(config: &Config, masks: &Masks, shift: u32) -> Self {
         let word_shift = config
             .cells()
@@ -207,6 +211,13 @@ impl BlockBound {
     /// Find the blocks whose bound reaches `thresh` and store them in `out`. With `within`
     /// (the hot blocks of a bound with `1 << within.ratio` times this block side), only blocks
     /// inside those are counted. Requires [`accepts`]`(voters.len(), thresh)`.
+    // Casts: block counts, block rows/columns and list lengths are below the image's pixel count ≤
+    // 2^28; the coordinates converted to usize are clamped or checked ≥ 0 first.
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_possible_wrap
+    )]
     pub fn hot_blocks(
         &mut self,
         voters: &[Voter],
@@ -343,6 +354,9 @@ impl BlockBound {
     }
 
     /// Each voter's block rows, in order of the first.
+    // Casts: voter frames t < M ≤ 64 and phases < 2^(2·shift) index the phase table; all
+    // non-negative.
+    #[allow(clippy::cast_sign_loss)]
     fn collect(&mut self, voters: &[Voter]) {
         let side = 1 << self.shift;
         self.pending.clear();
@@ -403,6 +417,9 @@ impl RowCounters {
     /// blocks where a bin reaches the threshold. Inlined with [`RowCounters::add_words`]: they
     /// run once per (voter, block row), thousands of times per computation.
     #[inline(always)]
+    // Casts: base + offset lands inside the block row's counters (non-negative, < image pixels ≤
+    // 2^28); block numbers are < 2^28.
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     fn add_slice(&mut self, run: &[Add], base: i32, hit_k: u32) {
         let hit = match <&mut [u32; COUNTERS]>::try_from(&mut self.counters[..]) {
             Ok(fixed) => add_run(run, base, hit_k, fixed),
@@ -433,6 +450,9 @@ impl RowCounters {
 }
 
 /// The column index of one run (adds sorted by offset), appended to `col_starts`.
+// Casts: column offsets are within the mask (width ≤ 1023) and the index length is below M × mask
+// width² < 2^27.
+#[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
 fn column_index(run: &[Add], word_shift: u32, col_starts: &mut Vec<u16>) -> RowCols {
     let (Some(a), Some(b)) = (run.first(), run.last()) else {
         return RowCols::default();
@@ -454,6 +474,8 @@ fn column_index(run: &[Add], word_shift: u32, col_starts: &mut Vec<u16>) -> RowC
 /// to has reached the threshold (`hit_k` as in [`BlockBound::hot_blocks`]). Kept out of line so
 /// the loop gets the registers to itself: one SWAR test per run, not per word.
 #[inline(never)]
+// Casts: base + offset lands inside the counters (non-negative, < image pixels ≤ 2^28).
+#[allow(clippy::cast_sign_loss)]
 fn add_run<C: Slots + ?Sized>(run: &[Add], base: i32, hit_k: u32, counters: &mut C) -> bool {
     let mut any = 0;
     // Two words per iteration: less loop overhead (measured: four were no better).

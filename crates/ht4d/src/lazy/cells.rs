@@ -34,6 +34,8 @@ pub(crate) struct CellTable {
 }
 
 impl CellTable {
+    // Casts: the rank table holds at most M × mask width² ≤ 64 × 1023² < 2^27 entries.
+    #[allow(clippy::cast_possible_truncation)]
     pub fn new(masks: &Masks) -> Self {
         let mut layers = Vec::with_capacity(masks.len());
         let mut starts = vec![0u32];
@@ -72,6 +74,8 @@ impl CellTable {
 
     /// The mask box of a point of age `t` at `(x, y)`, placed in the image, `None` for an
     /// empty layer.
+    // Casts: window sides are within the mask (≤ 1023, extent dy1 ≥ dy0).
+    #[allow(clippy::cast_sign_loss)]
     pub fn window(&self, t: usize, x: i32, y: i32) -> Option<Window> {
         let b = self.layers[t]?;
         Some(Window {
@@ -86,6 +90,9 @@ impl CellTable {
     /// The ranks `255 − z` of the cells `z` that the point of `win` votes for at pixel
     /// `(x, y)` (empty outside its box).
     #[inline]
+    // Casts: u, v reinterpret the offsets as unsigned on purpose: a point left of/above the window
+    // wraps to a huge value that the bound check below rejects.
+    #[allow(clippy::cast_sign_loss)]
     pub fn ranks_at(&self, win: &Window, x: i32, y: i32) -> &[u8] {
         // Unsigned compares: left of / above the box wraps to a large offset.
         let (u, v) = (x.wrapping_sub(win.x0) as u32, y.wrapping_sub(win.y0) as u32);

@@ -91,6 +91,8 @@ impl Lazy {
     /// the index of the pixels that the oldest kept computation touched and no later one
     /// does. Every engine path calls this before it writes the index, and
     /// [`Lazy::resolve_origins`] after.
+    // Casts: voter frames t < M ≤ 64; points are validated image points (non-negative).
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     pub fn begin(&mut self, core: &mut Core) {
         let prev = std::mem::replace(&mut self.cur, std::mem::take(&mut self.spare));
         self.past.push_back(prev);
@@ -127,6 +129,8 @@ impl Lazy {
     /// Give the newest frame's points that no vote of this computation lands on the index
     /// of the newest kept computation that touched them (see the module docs). Call after
     /// the engine path has written the index of the touched pixels.
+    // Casts: origins are validated image points (0 ≤ x < w, 0 ≤ y < h).
+    #[allow(clippy::cast_sign_loss)]
     pub fn resolve_origins(&mut self, core: &mut Core) {
         let w = core.config.width();
         for &Point { x, y } in core.acc.frame(0) {
@@ -151,6 +155,13 @@ impl Lazy {
     }
 
     /// The peak candidates in raster order, and the index at the newest frame's points.
+    // Casts: block rows and pixel coordinates are below an image side ≤ 2^14 and pixel indices
+    // below 2^28; x, y are checked ≥ 0 and inside the image before they index.
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_possible_wrap
+    )]
     pub fn candidates(&mut self, core: &mut Core, cands: &mut Vec<Candidate>) {
         let (w, h) = (core.config.width(), core.config.height());
         let thresh = core.config.hough_thresh();

@@ -88,6 +88,8 @@ impl Probe {
 
     /// The flattened maximum at `(x, y)` and its cell, `None` if no vote lands there (the
     /// pixel is not touched).
+    // Casts: x, y are image points (non-negative, < 2^14).
+    #[allow(clippy::cast_sign_loss)]
     pub fn eval(&mut self, cells: &CellTable, x: i32, y: i32) -> Option<(u32, u8)> {
         if self.start.len() < 2 {
             return None;
@@ -125,6 +127,13 @@ impl Probe {
 }
 
 /// The bins covered by a mask box clipped to the image, `None` if it misses the image.
+// Casts: window sides ≤ mask width ≤ 1023 and image sides ≤ 2^14 fit i32; coordinates are clamped
+// to the image before they become bins.
+#[allow(
+    clippy::cast_possible_truncation,
+    clippy::cast_sign_loss,
+    clippy::cast_possible_wrap
+)]
 fn bin_range(win: &Window, w: usize, h: usize) -> Option<(usize, usize, usize, usize)> {
     let (x0, x1) = (
         win.x0.max(0),

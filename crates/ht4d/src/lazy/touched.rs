@@ -32,6 +32,13 @@ struct RowWords {
 }
 
 impl Support {
+    // Casts: the mask center and width are ≤ 1023, run and word counts below M × mask width² <
+    // 2^27, and mask rows dy + center ≥ 0.
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_possible_wrap
+    )]
     pub fn new(masks: &Masks, center: usize, mask_width: usize) -> Self {
         let c = center as i32;
         let mut start = Vec::with_capacity(masks.len() * mask_width + 1);
@@ -123,6 +130,13 @@ pub(crate) struct Bitmap {
 
 impl Bitmap {
     /// Mark every pixel that a vote of `voters` lands on (the previous contents are cleared).
+    // Casts: image sides ≤ 2^14 fit i32; y0..y1 and x0..x1 are clipped to the image and mask
+    // offsets (≥ 0) before conversion.
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_possible_wrap
+    )]
     pub fn fill(&mut self, voters: &[Voter], support: &Support, w: usize, h: usize) {
         self.words_per_row = w.div_ceil(32);
         self.bits.clear();
@@ -181,6 +195,8 @@ impl Bitmap {
 
     /// Call `f(x, y)` for every pixel set in `self` and in none of `others` (same size, or
     /// never filled: empty), in raster order.
+    // Casts: bit positions and rows are below an image side ≤ 2^14.
+    #[allow(clippy::cast_possible_truncation, clippy::cast_possible_wrap)]
     pub fn for_each_not_in_any(&self, others: &[&Bitmap], mut f: impl FnMut(i32, i32)) {
         if self.words_per_row == 0 {
             return;
@@ -208,10 +224,9 @@ impl Bitmap {
 
     /// Whether pixel `(x, y)` is set (`false` outside the bitmap or if never filled).
     pub fn contains(&self, x: i32, y: i32) -> bool {
-        if x < 0 || y < 0 {
+        let (Ok(x), Ok(y)) = (usize::try_from(x), usize::try_from(y)) else {
             return false;
-        }
-        let (x, y) = (x as usize, y as usize);
+        };
         if x >= self.words_per_row * 32 {
             return false;
         }
