@@ -14,6 +14,17 @@
 //! `client_timeout_ms` is disconnected. WebSocket framing is tungstenite's; the protocol layer
 //! ([`protocol`]) is written from the specification. See `docs/live-view.md`.
 
+// The board is 32-bit: every narrowing or sign-changing cast is checked (issue 14); the few
+// that remain say why they cannot lose bits. Test code is exempt.
+#![cfg_attr(
+    not(test),
+    warn(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_possible_wrap
+    )
+)]
+
 pub mod config;
 pub mod error;
 pub mod protocol;

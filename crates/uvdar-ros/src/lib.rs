@@ -28,6 +28,17 @@
 //! # Ok::<(), uvdar_ros::RosError>(())
 //! ```
 
+// The board is 32-bit: every narrowing or sign-changing cast is checked (issue 14); the few
+// that remain say why they cannot lose bits. Test code is exempt.
+#![cfg_attr(
+    not(test),
+    warn(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_possible_wrap
+    )
+)]
+
 pub mod config;
 pub mod msg;
 mod node;
