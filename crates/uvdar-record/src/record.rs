@@ -4,6 +4,7 @@
 //! These are plain data types with no dependency on the tracker or the twin, so the daemon (and
 //! the offline `rerun` tool) can fill them from whatever produced the values.
 
+use fpga_regs::detection as det;
 pub use fpga_regs::Thresholds;
 use std::collections::BTreeMap;
 
@@ -82,7 +83,9 @@ impl Image {
     }
 }
 
-/// One FPGA detection word, decoded (x bits 0–14, y bits 15–29, marker flag 30, sun flag 31).
+/// One FPGA detection word as read from the detection buffer, kept raw so that a recording
+/// holds exactly what the FPGA wrote (malformed words included). The layout is
+/// [`fpga_regs::detection`]'s; these accessors only read its fields.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct DetectionWord {
     /// The word as read from the detection buffer.
@@ -95,33 +98,36 @@ impl DetectionWord {
         Self { raw }
     }
 
-    /// Builds the word the FPGA would write for a point (x and y are masked to 15 bits).
+    /// Builds the word the FPGA would write for a point (x and y are masked to the coordinate
+    /// fields).
     pub fn new(x: u16, y: u16, marker: bool, sun: bool) -> Self {
-        let raw = (u32::from(x) & 0x7fff)
-            | ((u32::from(y) & 0x7fff) << 15)
-            | (u32::from(marker) << 30)
-            | (u32::from(sun) << 31);
+        let mask = u32::from(det::COORD_MAX);
+        let flag = |on: bool, bit: u32| if on { bit } else { 0 };
+        let raw = (u32::from(x) & mask) << det::X_LSB
+            | (u32::from(y) & mask) << det::Y_LSB
+            | flag(marker, det::MARKER_FLAG)
+            | flag(sun, det::SUN_FLAG);
         Self { raw }
     }
 
     /// Column.
     pub fn x(self) -> u32 {
-        self.raw & 0x7fff
+        (self.raw >> det::X_LSB) & u32::from(det::COORD_MAX)
     }
 
     /// Row.
     pub fn y(self) -> u32 {
-        (self.raw >> 15) & 0x7fff
+        (self.raw >> det::Y_LSB) & u32::from(det::COORD_MAX)
     }
 
     /// Marker flag.
     pub fn marker(self) -> bool {
-        self.raw & (1 << 30) != 0
+        self.raw & det::MARKER_FLAG != 0
     }
 
     /// Sun flag.
     pub fn sun(self) -> bool {
-        self.raw & (1 << 31) != 0
+        self.raw & det::SUN_FLAG != 0
     }
 }
 
@@ -350,6 +356,21 @@ fn parse_thresholds(s: &str) -> Option<Thresholds> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn detection_word_reads_what_fpga_regs_encodes() {
+        for (x, y) in [(0, 1), (751, 479), (0x7fff, 0x7fff), (12, 0)] {
+            let raw = fpga_regs::Detection::marker(x, y).encode().unwrap();
+            let w = DetectionWord::from_raw(raw);
+            assert_eq!(
+                (w.x(), w.y(), w.marker(), w.sun()),
+                (x.into(), y.into(), true, false)
+            );
+            assert_eq!(DetectionWord::new(x, y, true, false).raw, raw);
+            let sun = fpga_regs::Detection::sun(x, y).encode().unwrap();
+            assert_eq!(DetectionWord::new(x, y, false, true).raw, sun);
+        }
+    }
 
     #[test]
     fn detection_word_round_trips_fields() {
