@@ -90,14 +90,17 @@ struct Advertise<'a> {
     channels: Vec<AdvertisedChannel<'a>>,
 }
 
-/// The `advertise` message for `channels`, with ids 1, 2, … in order. Protobuf schemas are the
+/// The channels with their ids: 1, 2, … in order (the one place that numbers them).
+pub fn numbered(channels: &[ChannelDef]) -> impl Iterator<Item = (&ChannelDef, u32)> {
+    channels.iter().zip(1u32..)
+}
+
+/// The `advertise` message for `channels`, numbered by [`numbered`]. Protobuf schemas are the
 /// binary FileDescriptorSet in base64, as the specification asks.
 pub fn advertise(channels: &[ChannelDef]) -> String {
     let msg = Advertise {
         op: "advertise",
-        channels: channels
-            .iter()
-            .zip(1u32..)
+        channels: numbered(channels)
             .map(|(c, id)| AdvertisedChannel {
                 id,
                 topic: c.name,

@@ -239,9 +239,7 @@ impl LiveServer {
             .map(|p| u64::try_from(p.as_nanos()).unwrap_or(u64::MAX));
         let shared = Arc::new(Shared {
             advertise: protocol::advertise(&channels),
-            channels: channels
-                .iter()
-                .zip(1u32..)
+            channels: protocol::numbered(&channels)
                 .map(|(c, id)| Channel {
                     id,
                     topic: c.topic,
