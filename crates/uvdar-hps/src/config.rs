@@ -378,6 +378,10 @@ pub struct RecordingConfig {
     /// LZ4's fast-mode acceleration, 1-64 (1 = liblz4's default; higher: less CPU, slightly
     /// bigger files). Only with `compression = "lz4"`.
     pub lz4_acceleration: u32,
+    /// CRC32 of every chunk, which readers and `review recover` check (a damaged chunk is told
+    /// from a good one). Off on the board: on an A9 without CRC instructions the mcap writer's
+    /// two CRC passes are 93 % of an uncompressed image's cost (docs/performance.md, "Recorder").
+    pub chunk_crcs: bool,
     /// Start a new file after this many MiB (0 = never).
     pub rotate_mib: u64,
     /// Start a new file after this many seconds (0 = never).
@@ -395,6 +399,7 @@ impl Default for RecordingConfig {
             image_every: 3,
             compression: "none".into(),
             lz4_acceleration: 1,
+            chunk_crcs: false,
             rotate_mib: 1024,
             rotate_seconds: 0,
             min_free_mib: 256,

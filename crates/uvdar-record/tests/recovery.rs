@@ -18,7 +18,12 @@ type Msg = (String, u64, Vec<u8>);
 /// A finished recording of `frames` frames, chunks closed by size (1 MiB) and by a 250 ms
 /// log-time flush interval.
 fn recording(frames: u64) -> Vec<u8> {
+    recording_with(frames, WriterSettings::default().chunk_crcs)
+}
+
+fn recording_with(frames: u64, chunk_crcs: bool) -> Vec<u8> {
     let settings = WriterSettings {
+        chunk_crcs,
         chunk_size: 1 << 20,
         flush_interval: Duration::from_millis(250),
         image_every: 4,
@@ -75,7 +80,29 @@ fn expected_before(chunks: &[(u64, usize)], cut: u64) -> usize {
 
 #[test]
 fn cut_at_many_offsets_recovers_every_complete_chunk() {
-    let original = recording(90);
+    cut_at_many_offsets(recording_with(90, true));
+}
+
+/// The daemon's board default: no chunk CRCs. A torn chunk is still found (its placeholder
+/// header's length runs past the end of the file), so the recovery is the same.
+#[test]
+fn cut_at_many_offsets_without_chunk_crcs_recovers_every_complete_chunk() {
+    let original = recording_with(90, false);
+    let crcs: Vec<u32> = mcap::read::LinearReader::new(&original)
+        .expect("reader")
+        .filter_map(|r| match r.expect("record") {
+            mcap::records::Record::Chunk { header, .. } => Some(header.uncompressed_crc),
+            _ => None,
+        })
+        .collect();
+    assert!(
+        crcs.len() >= 5 && crcs.iter().all(|&c| c == 0),
+        "chunks without CRCs: {crcs:?}"
+    );
+    cut_at_many_offsets(original);
+}
+
+fn cut_at_many_offsets(original: Vec<u8>) {
     let summary = Summary::read(&original)
         .expect("summary")
         .expect("has summary");

@@ -105,6 +105,7 @@ impl Recording {
         config.writer.compression = Compression::parse(&settings.compression)
             .ok_or_else(|| RecordingError::UnknownCompression(settings.compression.clone()))?;
         config.writer.lz4_acceleration = settings.lz4_acceleration;
+        config.writer.chunk_crcs = settings.chunk_crcs;
         // The sink picks the images (`wants_image`); the writer keeps all it is given.
         config.writer.image_every = 1;
         config.rotate_bytes = (settings.rotate_mib > 0).then_some(settings.rotate_mib << 20);
