@@ -235,6 +235,7 @@ impl<B: Backend> Daemon<B> {
         if let Err(e) = self.backend.set_replay(false) {
             tracing::error!(error = %crate::error::chain(&e), "cannot switch back to the camera");
         }
+        self.pipeline.camera_resumed(Instant::now());
     }
 
     /// The status report at `now`.

@@ -373,6 +373,12 @@ impl Pipeline {
         (State::Running, None)
     }
 
+    /// The camera is the source again (a replay ended): its images are expected from `now` on,
+    /// so the time without a stored image counts from here, not from before the replay.
+    pub fn camera_resumed(&mut self, now: Instant) {
+        self.last_image = Some(now);
+    }
+
     /// The FPGA frame number of the newest processed frame.
     pub fn last_frame(&self) -> Option<u32> {
         self.last_det_frame
@@ -619,6 +625,24 @@ mod tests {
         assert_eq!(
             p.state(t0 + Duration::from_millis(700), false).0,
             State::Running
+        );
+        // A replay (no camera images expected) ends: the camera gets a frame timeout from the
+        // switch back before the missing images count, then they count again.
+        let back = t0 + Duration::from_millis(900);
+        p.on_event(frame(2, vec![], Err(ImageMiss::Replay)), &Ring, back);
+        p.camera_resumed(back);
+        assert_eq!(
+            p.state(back + Duration::from_millis(100), true),
+            (State::Running, None)
+        );
+        p.on_event(
+            frame(3, vec![], Err(ImageMiss::Late)),
+            &Ring,
+            back + Duration::from_millis(300),
+        );
+        assert_eq!(
+            p.state(back + Duration::from_millis(600), true).0,
+            State::Degraded
         );
     }
 
