@@ -379,8 +379,9 @@ pub struct RecordingConfig {
     /// bigger files). Only with `compression = "lz4"`.
     pub lz4_acceleration: u32,
     /// CRC32 of every chunk, which readers and `review recover` check (a damaged chunk is told
-    /// from a good one). Off on the board: on an A9 without CRC instructions the mcap writer's
-    /// two CRC passes are 93 % of an uncompressed image's cost (docs/performance.md, "Recorder").
+    /// from a good one). On an A9 without CRC instructions the mcap writer's two CRC passes are
+    /// 93 % of an uncompressed image's cost (docs/performance.md, "Recorder"): the lever when the
+    /// CPU is short.
     pub chunk_crcs: bool,
     /// Start a new file after this many MiB (0 = never).
     pub rotate_mib: u64,
@@ -399,7 +400,7 @@ impl Default for RecordingConfig {
             image_every: 3,
             compression: "none".into(),
             lz4_acceleration: 1,
-            chunk_crcs: false,
+            chunk_crcs: true,
             rotate_mib: 1024,
             rotate_seconds: 0,
             min_free_mib: 256,

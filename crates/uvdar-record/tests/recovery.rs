@@ -83,8 +83,8 @@ fn cut_at_many_offsets_recovers_every_complete_chunk() {
     cut_at_many_offsets(recording_with(90, true));
 }
 
-/// The daemon's board default: no chunk CRCs. A torn chunk is still found (its placeholder
-/// header's length runs past the end of the file), so the recovery is the same.
+/// `chunk_crcs = false` (the lever when the board's CPU is short): a torn chunk is still found
+/// (its placeholder header's length runs past the end of the file), so the recovery is the same.
 #[test]
 fn cut_at_many_offsets_without_chunk_crcs_recovers_every_complete_chunk() {
     let original = recording_with(90, false);
