@@ -232,22 +232,6 @@ mod tests {
         ));
     }
 
-    /// CRC-32 of a PNG chunk (type and data).
-    fn crc32(bytes: &[u8]) -> u32 {
-        let mut c = !0u32;
-        for &b in bytes {
-            c ^= u32::from(b);
-            for _ in 0..8 {
-                c = if c & 1 == 1 {
-                    0xEDB8_8320 ^ (c >> 1)
-                } else {
-                    c >> 1
-                };
-            }
-        }
-        !c
-    }
-
     /// A 752×480 PNG whose header claims `w`×`h` (CRC fixed): a decoder that trusted the
     /// header would allocate `w`×`h` bytes.
     fn png_claiming(w: u32, h: u32) -> Vec<u8> {
@@ -255,7 +239,7 @@ mod tests {
         // Signature (8), length (4), "IHDR" (4), then width and height.
         b[16..20].copy_from_slice(&w.to_be_bytes());
         b[20..24].copy_from_slice(&h.to_be_bytes());
-        let crc = crc32(&b[12..29]);
+        let crc = crc32fast::hash(&b[12..29]);
         b[29..33].copy_from_slice(&crc.to_be_bytes());
         b
     }
