@@ -158,6 +158,24 @@ fn build(f: impl FnOnce(&mut ProgramBuilder)) -> Vec<u8> {
     b.finish().unwrap()
 }
 
+/// The moves that start a memory-to-memory program: CCR, then source and destination.
+fn movs(ccr: u32, sar: u32, dar: u32) -> [Insn; 3] {
+    [
+        Insn::Mov {
+            reg: MovReg::Ccr,
+            imm: ccr,
+        },
+        Insn::Mov {
+            reg: MovReg::Sar,
+            imm: sar,
+        },
+        Insn::Mov {
+            reg: MovReg::Dar,
+            imm: dar,
+        },
+    ]
+}
+
 fn push(b: &mut ProgramBuilder, insns: &[Insn]) {
     for &i in insns {
         b.push(i).unwrap();
@@ -251,21 +269,10 @@ fn unaligned_beats_follow_axi_rules() {
     let ccr = Ccr::mem_to_mem(BeatSize::B4, 2).bits().unwrap();
     let (src, dst) = (SRC + 1, SRC + 0x101);
     let code = build(|b| {
+        push(b, &movs(ccr, src, dst));
         push(
             b,
             &[
-                Insn::Mov {
-                    reg: MovReg::Ccr,
-                    imm: ccr,
-                },
-                Insn::Mov {
-                    reg: MovReg::Sar,
-                    imm: src,
-                },
-                Insn::Mov {
-                    reg: MovReg::Dar,
-                    imm: dst,
-                },
                 Insn::Ld { cond: Cond::Always },
                 Insn::St { cond: Cond::Always },
                 Insn::End,
@@ -602,21 +609,10 @@ fn conditional_transfers_are_nops_under_the_other_flag() {
     // Request flag starts "single": DMALDB/DMASTB do nothing, DMALDS moves one beat.
     let ccr = Ccr::mem_to_mem(BeatSize::B1, 4).bits().unwrap();
     let code = build(|b| {
+        push(b, &movs(ccr, SRC, SRC + 0x100));
         push(
             b,
             &[
-                Insn::Mov {
-                    reg: MovReg::Ccr,
-                    imm: ccr,
-                },
-                Insn::Mov {
-                    reg: MovReg::Sar,
-                    imm: SRC,
-                },
-                Insn::Mov {
-                    reg: MovReg::Dar,
-                    imm: SRC + 0x100,
-                },
                 Insn::Ld { cond: Cond::Burst },
                 Insn::Ld { cond: Cond::Single },
                 Insn::Ld { cond: Cond::Single },
@@ -639,21 +635,10 @@ fn mfifo_limit_faults_loads_that_do_not_fit() {
     // Two 128-byte loads before any store: fine for QEMU, too much for a 192-byte MFIFO.
     let ccr = Ccr::mem_to_mem(BeatSize::B8, 16).bits().unwrap();
     let code = build(|b| {
+        push(b, &movs(ccr, SRC, SRC + 0x400));
         push(
             b,
             &[
-                Insn::Mov {
-                    reg: MovReg::Ccr,
-                    imm: ccr,
-                },
-                Insn::Mov {
-                    reg: MovReg::Sar,
-                    imm: SRC,
-                },
-                Insn::Mov {
-                    reg: MovReg::Dar,
-                    imm: SRC + 0x400,
-                },
                 Insn::Ld { cond: Cond::Always },
                 Insn::Ld { cond: Cond::Always },
                 Insn::St { cond: Cond::Always },
