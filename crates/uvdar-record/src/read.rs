@@ -440,11 +440,12 @@ enum CheckState {
     Done,
 }
 
-/// Drop up to `left` bytes from the front of `data`; how many were dropped.
-fn skip(data: &mut &[u8], left: u64) -> u64 {
+/// Drop up to `left` bytes from the front of `data`; the bytes still to skip, `None` once all
+/// are gone.
+fn skip(data: &mut &[u8], left: u64) -> Option<u64> {
     let n = usize::try_from(left).map_or(data.len(), |l| l.min(data.len()));
     *data = &data[n..];
-    n as u64
+    Some(left - n as u64).filter(|&l| l > 0)
 }
 
 impl ChunkCheck {
@@ -476,30 +477,22 @@ impl ChunkCheck {
         while !data.is_empty() {
             self.state = match self.state {
                 Done => return Ok(()),
-                Skip { left } => {
-                    let n = skip(&mut data, left);
-                    if left == n {
-                        Top
-                    } else {
-                        Skip { left: left - n }
-                    }
-                }
+                Skip { left } => match skip(&mut data, left) {
+                    Some(left) => Skip { left },
+                    None => Top,
+                },
                 InnerSkip {
                     left,
                     remaining,
                     after,
-                } => {
-                    let n = skip(&mut data, left);
-                    if left == n {
-                        Inner { remaining, after }
-                    } else {
-                        InnerSkip {
-                            left: left - n,
-                            remaining,
-                            after,
-                        }
-                    }
-                }
+                } => match skip(&mut data, left) {
+                    Some(left) => InnerSkip {
+                        left,
+                        remaining,
+                        after,
+                    },
+                    None => Inner { remaining, after },
+                },
                 Top => {
                     if !self.collect(&mut data, RECORD_HEADER) {
                         return Ok(());
@@ -534,18 +527,10 @@ impl ChunkCheck {
                         empty: clen == 0,
                     }
                 }
-                Compression { left, rest, empty } => {
-                    let n = skip(&mut data, left);
-                    if left == n {
-                        RecordsLen { rest, empty }
-                    } else {
-                        Compression {
-                            left: left - n,
-                            rest,
-                            empty,
-                        }
-                    }
-                }
+                Compression { left, rest, empty } => match skip(&mut data, left) {
+                    Some(left) => Compression { left, rest, empty },
+                    None => RecordsLen { rest, empty },
+                },
                 RecordsLen { rest, empty } => {
                     if !self.collect(&mut data, 8) {
                         return Ok(());
