@@ -237,9 +237,8 @@ fn strided(
         })?;
     let row_skip = sstride - u16::from(cols) * u16::from(width);
     let prog = build(&name, |b| {
-        b.push(mov(MovReg::Sar, src))?
-            .push(mov(MovReg::Dar, dst))?
-            .push(mov(MovReg::Ccr, ccr))?;
+        gen::set_addresses(b, src, dst)?;
+        b.push(mov(MovReg::Ccr, ccr))?;
         let outer = b.loop_begin(LoopReg::Lc1, u32::from(rows))?;
         let inner = b.loop_begin(LoopReg::Lc0, u32::from(cols))?;
         b.push(Insn::Ld { cond: Cond::Always })?
@@ -302,8 +301,8 @@ pub fn programs(l: &Layout) -> Result<Vec<Case>, ProofError> {
             })?;
         let prog = build(&name, |b| {
             // SAR is set too: channel registers survive between runs on the hardware.
-            b.push(mov(MovReg::Sar, l.src()))?;
-            b.push(mov(MovReg::Dar, dst))?.push(mov(MovReg::Ccr, ccr))?;
+            gen::set_addresses(b, l.src(), dst)?;
+            b.push(mov(MovReg::Ccr, ccr))?;
             b.repeat(times, |b| b.push(Insn::StZ).map(|_| ()))?;
             gen::finish_with_event(b, Some(ev(e)))
         })?;
