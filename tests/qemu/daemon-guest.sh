@@ -53,6 +53,16 @@ wait_running() { # SECONDS
 	done
 	return 1
 }
+# start_running LOG WHAT: start the daemon (log in LOG), wait up to 150 s for it to reach
+# running and print how long WHAT took; the status is wait_running's.
+start_running() {
+	start=$(cut -d' ' -f1 /proc/uptime)
+	start_daemon "$1"
+	wait_running 150
+	rc=$?
+	echo "figure: $2 reached running after $(awk -v s="$start" '{ printf "%.1f", $1 - s }' /proc/uptime) s"
+	return $rc
+}
 line_masked() { # NAME: 1 if the module has the line masked, as LINE_INFO says (uvt runs as root)
 	uvt "$GICD" state /dev/uvdar-irq "$INTID_FRAME" | sed -n "s/^uvt: line [0-9]* $1 enabled=. masked=\(.\)$/\1/p"
 }
@@ -109,11 +119,8 @@ chmod 0755 /run/twin
 chmod 0666 /run/twin/i2c-1.sock
 
 # --- (a) the board binary as uvdar through the module's windows
-start=$(cut -d' ' -f1 /proc/uptime)
-start_daemon /tmp/d1.log
-wait_running 150
+start_running /tmp/d1.log "first daemon"
 rc=$?
-echo "figure: first daemon reached running after $(awk -v s="$start" '{ printf "%.1f", $1 - s }' /proc/uptime) s"
 t "the daemon (uid 900) reaches running" [ $rc -eq 0 ]
 st=$(status_json)
 echo "status: $st" | cut -c1-600
@@ -156,11 +163,8 @@ wait "$dpid" 2> /dev/null
 sleep 1
 t "after SIGKILL the frame line is still masked" [ "$(line_masked frame)" = 1 ]
 uvt "$GICD" state /dev/uvdar-irq "$INTID_FRAME" | sed 's/^/  before restart: /'
-start=$(cut -d' ' -f1 /proc/uptime)
-start_daemon /tmp/d2.log
-wait_running 150
+start_running /tmp/d2.log "restarted daemon"
 rc=$?
-echo "figure: restarted daemon reached running after $(awk -v s="$start" '{ printf "%.1f", $1 - s }' /proc/uptime) s"
 t "the restarted daemon reaches running" [ $rc -eq 0 ]
 t "the restarted daemon re-armed the masked lines at start" grep -q 're-armed masked interrupt lines' /tmp/d2.log
 grep 're-armed masked interrupt lines' /tmp/d2.log | sed 's/^/  /'
