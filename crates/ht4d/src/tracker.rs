@@ -371,7 +371,8 @@ impl Engine for Tracker {
         let mut stats = self.flat_stats.then(FlatStats::new);
         self.lazy.begin(&mut self.core);
         if stats.is_none() && self.lazy.applies(&self.core) {
-            self.lazy.candidates(&mut self.core, &mut self.cands);
+            self.lazy
+                .candidates(&mut self.core, &mut self.cands, expected_matches > 0);
         } else {
             self.vote_and_flatten(&mut stats);
         }

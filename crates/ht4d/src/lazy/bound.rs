@@ -85,6 +85,29 @@ impl HotBlocks {
         self.xs.clear();
     }
 
+    /// Drop the blocks (of side `1 << shift`) for which `covered(x0, y0, x1, y1)` holds.
+    // Casts: block rows and columns are below an image side ≤ 2^14.
+    #[allow(clippy::cast_possible_truncation, clippy::cast_possible_wrap)]
+    fn retain(&mut self, shift: u32, covered: impl Fn(i32, i32, i32, i32) -> bool) {
+        let side = 1i32 << shift;
+        let mut kept = 0;
+        let mut from = 0;
+        for by in 0..self.start.len().saturating_sub(1) {
+            let end = self.start[by + 1] as usize;
+            let y0 = by as i32 * side;
+            for i in from..end {
+                let x0 = self.xs[i] as i32 * side;
+                if !covered(x0, y0, x0 + side - 1, y0 + side - 1) {
+                    self.xs[kept] = self.xs[i];
+                    kept += 1;
+                }
+            }
+            from = end;
+            self.start[by + 1] = kept as u32;
+        }
+        self.xs.truncate(kept);
+    }
+
     /// The hot block columns of block row `by`, ascending.
     // Casts: `by` is a non-negative block row (< image side ≤ 2^14).
     #[allow(clippy::cast_sign_loss)]
@@ -114,6 +137,7 @@ pub(crate) struct BlockBound {
     adds: Vec<Add>,
     /// log2 of the words per block (a power of two, so a word's block is a shift away).
     word_shift: u32,
+    lanes: Lanes,
     row: RowCounters,
     pending: Vec<Pending>,
     active: Vec<Pending>,
@@ -126,9 +150,10 @@ impl BlockBound {
     // Casts: table lengths are at most M × mask width² ≤ 64 × 1023² < 2^27 entries.
     #[allow(clippy::cast_possible_truncation)]
     pub fn new(config: &Config, masks: &Masks, shift: u32) -> Self {
+        let lanes = Lanes::for_thresh(config.hough_thresh());
         let word_shift = config
             .cells()
-            .div_ceil(4)
+            .div_ceil(usize::from(lanes.per_word()))
             .next_power_of_two()
             .trailing_zeros();
         let side = 1i32 << shift;
@@ -148,8 +173,8 @@ impl BlockBound {
                         (
                             (ay + i32::from(m.dy)) >> shift,
                             (ax + i32::from(m.dx)) >> shift,
-                            i32::from(m.z / 4),
-                            1u32 << (8 * (m.z % 4)),
+                            i32::from(m.z / lanes.per_word()),
+                            lanes.addend(m.z),
                         )
                     })
                     .collect();
@@ -198,8 +223,10 @@ impl BlockBound {
             col_starts,
             adds,
             word_shift,
+            lanes,
             row: RowCounters {
                 word_shift,
+                top: lanes.top(),
                 ..RowCounters::default()
             },
             pending: Vec::new(),
@@ -240,7 +267,8 @@ impl BlockBound {
             counters.hot.resize(blocks_x, false);
         }
         out.clear(blocks_y);
-        let hit_k = (128 - thresh) * 0x0101_0101;
+        debug_assert!(self.lanes.holds(thresh));
+        let hit_k = self.lanes.hit_k(thresh);
         // Words per block of `within`.
         let ratio = within.map_or(0, |hb| hb.ratio);
         let parent_words = 1i32 << (self.word_shift + ratio);
@@ -392,6 +420,8 @@ impl BlockBound {
 #[derive(Debug, Clone, Default)]
 struct RowCounters {
     word_shift: u32,
+    /// [`Lanes::top`] of the counters.
+    top: u32,
     counters: Vec<u32>,
     hot: Vec<bool>,
     hot_list: Vec<u32>,
@@ -425,14 +455,14 @@ impl RowCounters {
             Ok(fixed) => add_run(run, base, hit_k, fixed),
             Err(_) => add_run(run, base, hit_k, &mut self.counters[..]),
         };
-        if !hit {
+        if hit & self.top == 0 {
             return;
         }
         // Rare: find the words of this run that reach the threshold. A hot block's counters
         // are no longer needed: zeroing them keeps later runs through it off this path.
         for e in run {
             let i = (base + e.off) as usize;
-            if threshold_carries(self.counters[i], hit_k) & TOP_BITS != 0 {
+            if threshold_carries(self.counters[i], hit_k) & self.top != 0 {
                 let blk = i >> self.word_shift;
                 if !self.hot[blk] {
                     self.hot[blk] = true;
@@ -470,13 +500,14 @@ fn column_index(run: &[Add], word_shift: u32, col_starts: &mut Vec<u16>) -> RowC
     }
 }
 
-/// Add one pair's run to the block row's counters; returns whether a bin of a word it added
-/// to has reached the threshold (`hit_k` as in [`BlockBound::hot_blocks`]). Kept out of line so
-/// the loop gets the registers to itself: one SWAR test per run, not per word.
+/// Add one pair's run to the block row's counters; returns the OR of the words' threshold
+/// tests, whose [`Lanes::top`] bits say whether a bin of a word it added to has reached the
+/// threshold (`hit_k` as in [`BlockBound::hot_blocks`]). Kept out of line so the loop gets the
+/// registers to itself: one SWAR test per run, not per word.
 #[inline(never)]
 // Casts: base + offset lands inside the counters (non-negative, < image pixels ≤ 2^28).
 #[allow(clippy::cast_sign_loss)]
-fn add_run<C: Slots + ?Sized>(run: &[Add], base: i32, hit_k: u32, counters: &mut C) -> bool {
+fn add_run<C: Slots + ?Sized>(run: &[Add], base: i32, hit_k: u32, counters: &mut C) -> u32 {
     let mut any = 0;
     // Two words per iteration: less loop overhead (measured: four were no better).
     let pairs = run.chunks_exact(2);
@@ -498,18 +529,63 @@ fn add_run<C: Slots + ?Sized>(run: &[Add], base: i32, hit_k: u32, counters: &mut
         *slot = c;
         any |= threshold_carries(c, hit_k);
     }
-    // Masked once per run, not per word.
-    any & TOP_BITS != 0
+    // Masked once per run (by the caller), not per word.
+    any
 }
 
-/// The top bit of every byte.
-const TOP_BITS: u32 = 0x8080_8080;
+/// How the bins are packed into `u32` counters: `bits` per bin (8 or 4), each bin a lane.
+///
+/// No lane ever exceeds the threshold (a run adds at most one to each lane, and a block with a
+/// lane reaching the threshold is reset at the end of that run), so a lane needs only
+/// `thresh ≤ 2^(bits − 1)`: nibbles when `thresh ≤ 8` (the FPGA configuration: 7), bytes up to
+/// 128 ([`accepts`]). Nibbles halve the counters to clear and put twice the cells in a word,
+/// so a pair's run touches fewer words.
+#[derive(Debug, Clone, Copy)]
+struct Lanes {
+    bits: u8,
+}
 
-/// A word whose [`TOP_BITS`] are set for the bytes of `c` that reach the threshold, for
-/// `hit_k = (128 − thresh) · 0x01010101`, provided no byte of `c` exceeds `thresh`: then each
-/// byte plus `128 − thresh` stays at most 128 and cannot carry into the next byte. That holds
-/// for the counters: a run adds at most one to each byte, and a block with a byte reaching the
-/// threshold is reset at the end of that run. The other bits are garbage.
+impl Lanes {
+    fn for_thresh(thresh: u32) -> Self {
+        Self {
+            bits: if thresh <= 8 { 4 } else { 8 },
+        }
+    }
+
+    fn per_word(self) -> u8 {
+        32 / self.bits
+    }
+
+    /// The word addend of one vote for cell `z` (in word `z / per_word`).
+    fn addend(self, z: u8) -> u32 {
+        1 << (u32::from(self.bits) * u32::from(z % self.per_word()))
+    }
+
+    /// Whether a lane holds counts up to `thresh` for the test of [`threshold_carries`].
+    fn holds(self, thresh: u32) -> bool {
+        (1..=1 << (self.bits - 1)).contains(&thresh)
+    }
+
+    /// One in every lane: `0x01010101` or `0x11111111`.
+    fn ones(self) -> u32 {
+        u32::MAX / ((1 << self.bits) - 1)
+    }
+
+    /// The top bit of every lane.
+    fn top(self) -> u32 {
+        self.ones() << (self.bits - 1)
+    }
+
+    /// The addend of [`threshold_carries`] for `thresh`: `(2^(bits − 1) − thresh)` per lane.
+    fn hit_k(self, thresh: u32) -> u32 {
+        ((1 << (self.bits - 1)) - thresh) * self.ones()
+    }
+}
+
+/// A word whose [`Lanes::top`] bits are set for the lanes of `c` that reach the threshold, for
+/// `hit_k` = [`Lanes::hit_k`], provided no lane of `c` exceeds `thresh`: then each lane plus
+/// `2^(bits − 1) − thresh` stays at most `2^(bits − 1)` and cannot carry into the next lane
+/// (see [`Lanes`] for why no lane exceeds it). The other bits are garbage.
 #[inline]
 fn threshold_carries(c: u32, hit_k: u32) -> u32 {
     c.wrapping_add(hit_k)
@@ -544,10 +620,18 @@ impl TwoPass {
         }
     }
 
-    /// Compute the hot 2×2 blocks into [`TwoPass::hot`].
-    pub fn run(&mut self, voters: &[Voter], size: (usize, usize), thresh: u32) {
+    /// Compute the hot 2×2 blocks into [`TwoPass::hot`], leaving out the 4×4 blocks for
+    /// which `covered(x0, y0, x1, y1)` (their pixel box) says no pixel can be a peak.
+    pub fn run(
+        &mut self,
+        voters: &[Voter],
+        size: (usize, usize),
+        thresh: u32,
+        covered: impl Fn(i32, i32, i32, i32) -> bool,
+    ) {
         self.coarse
             .hot_blocks(voters, size, thresh, None, &mut self.coarse_hot);
+        self.coarse_hot.retain(COARSE_SHIFT, covered);
         self.fine
             .hot_blocks(voters, size, thresh, Some(&self.coarse_hot), &mut self.hot);
     }

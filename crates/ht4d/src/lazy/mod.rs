@@ -72,6 +72,8 @@ pub(crate) struct Lazy {
     /// (at most [`DEFER`]).
     past: VecDeque<Slot>,
     spare: Slot,
+    /// Scratch of [`Lazy::candidates`]: one row's suppressed columns.
+    blanked: Vec<(i64, i64)>,
 }
 
 impl Lazy {
@@ -84,6 +86,7 @@ impl Lazy {
             cur: Slot::default(),
             past: VecDeque::with_capacity(DEFER + 1),
             spare: Slot::default(),
+            blanked: Vec::new(),
         }
     }
 
@@ -155,6 +158,13 @@ impl Lazy {
     }
 
     /// The peak candidates in raster order, and the index at the newest frame's points.
+    ///
+    /// Only what the peak search (§8) can pick is a candidate: pixels inside the suppression
+    /// square (half side `nullify_radius`) of a newest point are blanked before the search
+    /// starts, so they are neither evaluated nor listed; and with `peaks_wanted == false`
+    /// (`expected_matches` is 0: the search takes no peak) there are none. The index of
+    /// a pixel that is evaluated but not a candidate is never read: later reads at an
+    /// untouched pixel go through the ring (module docs), so skipping it changes nothing.
     // Casts: block rows and pixel coordinates are below an image side ≤ 2^14 and pixel indices
     // below 2^28; x, y are checked ≥ 0 and inside the image before they index.
     #[allow(
@@ -162,34 +172,66 @@ impl Lazy {
         clippy::cast_sign_loss,
         clippy::cast_possible_wrap
     )]
-    pub fn candidates(&mut self, core: &mut Core, cands: &mut Vec<Candidate>) {
+    pub fn candidates(&mut self, core: &mut Core, cands: &mut Vec<Candidate>, peaks_wanted: bool) {
         let (w, h) = (core.config.width(), core.config.height());
         let thresh = core.config.hough_thresh();
         cands.clear();
-        self.bound.run(&self.voters, (w, h), thresh);
-        let rows = h.div_ceil(FINE_SIDE as usize) as i32;
-        for by in 0..rows {
-            let blocks = self.bound.hot.row(by);
-            if blocks.is_empty() {
-                continue;
-            }
-            for dy in 0..FINE_SIDE {
-                for &bx in blocks {
-                    for dx in 0..FINE_SIDE {
-                        let (x, y) = (bx as i32 * FINE_SIDE + dx, by * FINE_SIDE + dy);
-                        if x as usize >= w || y as usize >= h {
-                            continue;
-                        }
-                        let Some((value, z)) = self.cur.probe.eval(&self.cells, x, y) else {
-                            continue;
-                        };
-                        let pix = y as usize * w + x as usize;
-                        core.index[pix] = z;
-                        if value >= thresh {
-                            cands.push(Candidate {
-                                pix: pix as u32,
-                                value,
-                            });
+        if peaks_wanted {
+            let r = i64::from(core.config.params().nullify_radius);
+            let newest = core.acc.frame(0);
+            // A block inside one suppression square holds no candidate.
+            self.bound
+                .run(&self.voters, (w, h), thresh, |x0, y0, x1, y1| {
+                    newest.iter().any(|p| {
+                        let (px, py) = (i64::from(p.x), i64::from(p.y));
+                        px - r <= i64::from(x0)
+                            && i64::from(x1) <= px + r
+                            && py - r <= i64::from(y0)
+                            && i64::from(y1) <= py + r
+                    })
+                });
+            let rows = h.div_ceil(FINE_SIDE as usize) as i32;
+            for by in 0..rows {
+                let blocks = self.bound.hot.row(by);
+                if blocks.is_empty() {
+                    continue;
+                }
+                for dy in 0..FINE_SIDE {
+                    let y = by * FINE_SIDE + dy;
+                    if y as usize >= h {
+                        continue;
+                    }
+                    // The blanked columns of this row, as closed intervals.
+                    self.blanked.clear();
+                    self.blanked.extend(
+                        core.acc
+                            .frame(0)
+                            .iter()
+                            .filter(|p| (i64::from(p.y) - i64::from(y)).abs() <= r)
+                            .map(|p| (i64::from(p.x) - r, i64::from(p.x) + r)),
+                    );
+                    for &bx in blocks {
+                        for dx in 0..FINE_SIDE {
+                            let x = bx as i32 * FINE_SIDE + dx;
+                            if x as usize >= w
+                                || self
+                                    .blanked
+                                    .iter()
+                                    .any(|&(a, b)| (a..=b).contains(&i64::from(x)))
+                            {
+                                continue;
+                            }
+                            let Some((value, z)) = self.cur.probe.eval(&self.cells, x, y) else {
+                                continue;
+                            };
+                            if value >= thresh {
+                                let pix = y as usize * w + x as usize;
+                                core.index[pix] = z;
+                                cands.push(Candidate {
+                                    pix: pix as u32,
+                                    value,
+                                });
+                            }
                         }
                     }
                 }
@@ -209,6 +251,7 @@ impl Lazy {
             + self.voters.capacity() * size_of::<Voter>()
             + self.cur.heap_bytes()
             + self.spare.heap_bytes()
+            + self.blanked.capacity() * size_of::<(i64, i64)>()
             + self.past.capacity() * size_of::<Slot>()
             + self.past.iter().map(Slot::heap_bytes).sum::<usize>()
     }
@@ -289,8 +332,19 @@ mod tests {
 
     #[test]
     fn probe_bitmap_and_bounds_agree_with_brute_force() {
-        // FPGA masks on a small, odd-sized image (partial blocks, bins and words).
-        let core = core(101, 77, 14);
+        // FPGA masks on a small, odd-sized image (partial blocks, bins and words): threshold
+        // 7, nibble counters.
+        probe_bitmap_and_bounds_agree(14);
+    }
+
+    #[test]
+    fn bounds_with_byte_counters_agree_with_brute_force() {
+        // Threshold 10: above a nibble's range, so the bounds count in bytes.
+        probe_bitmap_and_bounds_agree(20);
+    }
+
+    fn probe_bitmap_and_bounds_agree(m: usize) {
+        let core = core(101, 77, m);
         let lazy = Lazy::new(&core);
         let (w, h) = (core.config.width(), core.config.height());
         let thresh = core.config.hough_thresh();
@@ -302,7 +356,7 @@ mod tests {
             let counts = dense(&core, &vs);
             probe.build(&vs, &lazy.cells, w, h);
             bitmap.fill(&vs, &lazy.support, w, h);
-            bound.run(&vs, (w, h), thresh);
+            bound.run(&vs, (w, h), thresh, |_, _, _, _| false);
             let mut touched = Vec::new();
             bitmap.for_each_not_in(&Bitmap::default(), |x, y| touched.push((x, y)));
             let mut expect_touched = Vec::new();
