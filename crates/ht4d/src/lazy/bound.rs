@@ -259,16 +259,19 @@ impl BlockBound {
         let blocks_y = h.div_ceil(side);
         let words = blocks_x << self.word_shift;
         let counters = &mut self.row;
-        if counters.counters.len() < words {
+        debug_assert!(self.lanes.holds(thresh));
+        let bias = self.lanes.hit_k(thresh);
+        if counters.counters.len() < words || counters.bias != bias {
             // A power of two up to COUNTERS, so the hot loop can mask instead of bounds-check.
+            let len = words.max(counters.counters.len());
+            counters.counters.clear();
             counters
                 .counters
-                .resize(if words <= COUNTERS { COUNTERS } else { words }, 0);
+                .resize(if len <= COUNTERS { COUNTERS } else { len }, bias);
             counters.hot.resize(blocks_x, false);
+            counters.bias = bias;
         }
         out.clear(blocks_y);
-        debug_assert!(self.lanes.holds(thresh));
-        let hit_k = self.lanes.hit_k(thresh);
         // Words per block of `within`.
         let ratio = within.map_or(0, |hb| hb.ratio);
         let parent_words = 1i32 << (self.word_shift + ratio);
@@ -325,7 +328,7 @@ impl BlockBound {
                         }
                         lo = lo.min(from);
                         hi = hi.max(to);
-                        self.row.add_words(run, p.base, from, to, hit_k);
+                        self.row.add_words(run, p.base, from, to);
                     }
                     Some(_) => {
                         let rc = self.cols[row];
@@ -349,24 +352,26 @@ impl BlockBound {
                             };
                             let sub = &run[at(j0)..at(j1)];
                             if c_end * parent_words <= lim {
-                                self.row.add_slice(sub, p.base, hit_k);
+                                self.row.add_slice(sub, p.base);
                             } else if let Some(e) = sub.last() {
                                 // The image's last, partial parent column.
                                 let (f, t) = (p.base + sub[0].off, (p.base + e.off).min(lim - 1));
-                                self.row.add_words(sub, p.base, f, t, hit_k);
+                                self.row.add_words(sub, p.base, f, t);
                             }
                         }
                     }
                 }
             }
             match parents {
-                None if lo <= hi => self.row.counters[lo as usize..=hi as usize].fill(0),
+                None if lo <= hi => {
+                    reset(&mut self.row.counters[lo as usize..=hi as usize], bias);
+                }
                 None => {}
                 Some(_) => {
                     for &(c, c_end) in &self.ranges {
                         let start = (c * parent_words) as usize;
                         let end = ((c_end * parent_words).min(lim)) as usize;
-                        self.row.counters[start..end].fill(0);
+                        reset(&mut self.row.counters[start..end], bias);
                     }
                 }
             }
@@ -420,6 +425,8 @@ impl BlockBound {
 #[derive(Debug, Clone, Default)]
 struct RowCounters {
     word_shift: u32,
+    /// What a counter holds when its block has no vote: [`Lanes::hit_k`] (see [`add_run`]).
+    bias: u32,
     /// [`Lanes::top`] of the counters.
     top: u32,
     counters: Vec<u32>,
@@ -431,7 +438,7 @@ impl RowCounters {
     /// Add the words `from..=to` (absolute word indices) of `run` placed at `base`, and record
     /// the blocks where a bin reaches the threshold.
     #[inline(always)]
-    fn add_words(&mut self, run: &[Add], base: i32, from: i32, to: i32, hit_k: u32) {
+    fn add_words(&mut self, run: &[Add], base: i32, from: i32, to: i32) {
         let (l, r) = if base + run[0].off == from && base + run[run.len() - 1].off == to {
             (0, run.len())
         } else {
@@ -440,7 +447,7 @@ impl RowCounters {
                 run.partition_point(|e| base + e.off <= to),
             )
         };
-        self.add_slice(&run[l..r], base, hit_k);
+        self.add_slice(&run[l..r], base);
     }
 
     /// Add every word of `run` placed at `base` (all within the block row), and record the
@@ -450,10 +457,10 @@ impl RowCounters {
     // Casts: base + offset lands inside the block row's counters (non-negative, < image pixels ≤
     // 2^28); block numbers are < 2^28.
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-    fn add_slice(&mut self, run: &[Add], base: i32, hit_k: u32) {
+    fn add_slice(&mut self, run: &[Add], base: i32) {
         let hit = match <&mut [u32; COUNTERS]>::try_from(&mut self.counters[..]) {
-            Ok(fixed) => add_run(run, base, hit_k, fixed),
-            Err(_) => add_run(run, base, hit_k, &mut self.counters[..]),
+            Ok(fixed) => add_run(run, base, fixed),
+            Err(_) => add_run(run, base, &mut self.counters[..]),
         };
         if hit & self.top == 0 {
             return;
@@ -462,14 +469,14 @@ impl RowCounters {
         // are no longer needed: zeroing them keeps later runs through it off this path.
         for e in run {
             let i = (base + e.off) as usize;
-            if threshold_carries(self.counters[i], hit_k) & self.top != 0 {
+            if self.counters[i] & self.top != 0 {
                 let blk = i >> self.word_shift;
                 if !self.hot[blk] {
                     self.hot[blk] = true;
                     self.hot_list.push(blk as u32);
                 }
                 let first = blk << self.word_shift;
-                self.counters[first..first + (1 << self.word_shift)].fill(0);
+                reset(&mut self.counters[first..first + (1 << self.word_shift)], self.bias);
             }
         }
     }
@@ -500,14 +507,16 @@ fn column_index(run: &[Add], word_shift: u32, col_starts: &mut Vec<u16>) -> RowC
     }
 }
 
-/// Add one pair's run to the block row's counters; returns the OR of the words' threshold
-/// tests, whose [`Lanes::top`] bits say whether a bin of a word it added to has reached the
-/// threshold (`hit_k` as in [`BlockBound::hot_blocks`]). Kept out of line so the loop gets the
-/// registers to itself: one SWAR test per run, not per word.
+/// Add one pair's run to the block row's counters; returns the OR of the words it wrote, whose
+/// [`Lanes::top`] bits say whether a bin has reached the threshold. The counters hold their
+/// count plus [`Lanes::hit_k`] in every lane (`2^(bits − 1) − thresh`), so a lane's top bit is
+/// set exactly when its count reaches the threshold, and as no lane's count exceeds it (see
+/// [`Lanes`]), no lane carries into the next. Kept out of line so the loop gets the registers
+/// to itself: one test per run, not per word.
 #[inline(never)]
 // Casts: base + offset lands inside the counters (non-negative, < image pixels ≤ 2^28).
 #[allow(clippy::cast_sign_loss)]
-fn add_run<C: Slots + ?Sized>(run: &[Add], base: i32, hit_k: u32, counters: &mut C) -> u32 {
+fn add_run<C: Slots + ?Sized>(run: &[Add], base: i32, counters: &mut C) -> u32 {
     let mut any = 0;
     // Two words per iteration: less loop overhead (measured: four were no better).
     let pairs = run.chunks_exact(2);
@@ -515,22 +524,27 @@ fn add_run<C: Slots + ?Sized>(run: &[Add], base: i32, hit_k: u32, counters: &mut
     for two in pairs {
         let (a, b) = (two[0], two[1]);
         let slot = counters.at((base + a.off) as usize);
-        let c = slot.wrapping_add(a.add);
-        *slot = c;
-        any |= threshold_carries(c, hit_k);
+        *slot = slot.wrapping_add(a.add);
+        any |= *slot;
         let slot = counters.at((base + b.off) as usize);
-        let c = slot.wrapping_add(b.add);
-        *slot = c;
-        any |= threshold_carries(c, hit_k);
+        *slot = slot.wrapping_add(b.add);
+        any |= *slot;
     }
     for e in rest {
         let slot = counters.at((base + e.off) as usize);
-        let c = slot.wrapping_add(e.add);
-        *slot = c;
-        any |= threshold_carries(c, hit_k);
+        *slot = slot.wrapping_add(e.add);
+        any |= *slot;
     }
     // Masked once per run (by the caller), not per word.
     any
+}
+
+/// Set every lane of `words` to its empty value `bias` (a word whose four bytes are equal:
+/// one `memset`).
+fn reset(words: &mut [u32], bias: u32) {
+    let [b, ..] = bias.to_le_bytes();
+    debug_assert_eq!(bias, u32::from_le_bytes([b; 4]));
+    bytemuck::cast_slice_mut::<u32, u8>(words).fill(b);
 }
 
 /// How the bins are packed into `u32` counters: `bits` per bin (8 or 4), each bin a lane.
@@ -561,7 +575,7 @@ impl Lanes {
         1 << (u32::from(self.bits) * u32::from(z % self.per_word()))
     }
 
-    /// Whether a lane holds counts up to `thresh` for the test of [`threshold_carries`].
+    /// Whether a lane holds counts up to `thresh` with the bias of [`Lanes::hit_k`].
     fn holds(self, thresh: u32) -> bool {
         (1..=1 << (self.bits - 1)).contains(&thresh)
     }
@@ -576,19 +590,12 @@ impl Lanes {
         self.ones() << (self.bits - 1)
     }
 
-    /// The addend of [`threshold_carries`] for `thresh`: `(2^(bits − 1) − thresh)` per lane.
+    /// The bias for `thresh`, `2^(bits − 1) − thresh` in every lane: a biased lane's top bit
+    /// is set exactly when its count reaches `thresh`, and one that holds `thresh` does not
+    /// carry into the next lane.
     fn hit_k(self, thresh: u32) -> u32 {
         ((1 << (self.bits - 1)) - thresh) * self.ones()
     }
-}
-
-/// A word whose [`Lanes::top`] bits are set for the lanes of `c` that reach the threshold, for
-/// `hit_k` = [`Lanes::hit_k`], provided no lane of `c` exceeds `thresh`: then each lane plus
-/// `2^(bits − 1) − thresh` stays at most `2^(bits − 1)` and cannot carry into the next lane
-/// (see [`Lanes`] for why no lane exceeds it). The other bits are garbage.
-#[inline]
-fn threshold_carries(c: u32, hit_k: u32) -> u32 {
-    c.wrapping_add(hit_k)
 }
 
 /// Both passes: 4×4 blocks, then 2×2 blocks inside the hot 4×4 ones.
