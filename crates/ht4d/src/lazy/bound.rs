@@ -150,12 +150,8 @@ impl BlockBound {
     // Casts: table lengths are at most M × mask width² ≤ 64 × 1023² < 2^27 entries.
     #[allow(clippy::cast_possible_truncation)]
     pub fn new(config: &Config, masks: &Masks, shift: u32) -> Self {
-        let lanes = Lanes::for_thresh(config.hough_thresh());
-        let word_shift = config
-            .cells()
-            .div_ceil(usize::from(lanes.per_word()))
-            .next_power_of_two()
-            .trailing_zeros();
+        let lanes = Lanes::new(config);
+        let word_shift = lanes.words().next_power_of_two().trailing_zeros();
         let side = 1i32 << shift;
         let mut phases = Vec::with_capacity(masks.len() << (2 * shift));
         let mut starts = Vec::new();
@@ -173,7 +169,7 @@ impl BlockBound {
                         (
                             (ay + i32::from(m.dy)) >> shift,
                             (ax + i32::from(m.dx)) >> shift,
-                            i32::from(m.z / lanes.per_word()),
+                            lanes.word(m.z),
                             lanes.addend(m.z),
                         )
                     })
@@ -554,25 +550,56 @@ fn reset(words: &mut [u32], bias: u32) {
 /// `thresh ≤ 2^(bits − 1)`: nibbles when `thresh ≤ 8` (the FPGA configuration: 7), bytes up to
 /// 128 ([`accepts`]). Nibbles halve the counters to clear and put twice the cells in a word,
 /// so a pair's run touches fewer words.
+///
+/// A word holds two neighbouring yaws × `lanes / 2` neighbouring pitches: a pair's votes in a
+/// block are a few neighbouring cells of both kinds, and on the FPGA masks this shape touches
+/// 12 % fewer words per 4×4 block than runs of pitches of one yaw (8 pitches: 6 410 word
+/// updates for one point of every age, 2 yaws × 4 pitches: 5 636).
 #[derive(Debug, Clone, Copy)]
 struct Lanes {
     bits: u8,
+    /// `pitch_steps` P (cell `z = P · yaw + pitch`).
+    pitches: u16,
+    /// Pitch groups per yaw pair: `⌈P / (lanes / 2)⌉`.
+    groups: u16,
+    yaw_pairs: u16,
 }
 
 impl Lanes {
-    fn for_thresh(thresh: u32) -> Self {
+    fn new(config: &Config) -> Self {
+        let bits = if config.hough_thresh() <= 8 { 4 } else { 8 };
+        let per_pair = usize::from(32 / bits / 2);
+        let p = config.params();
+        let small = |n: usize| u16::try_from(n).expect("P · Y ≤ 256 (validated)");
         Self {
-            bits: if thresh <= 8 { 4 } else { 8 },
+            bits,
+            pitches: small(p.pitch_steps),
+            groups: small(p.pitch_steps.div_ceil(per_pair)),
+            yaw_pairs: small(p.yaw_steps.div_ceil(2)),
         }
     }
 
-    fn per_word(self) -> u8 {
-        32 / self.bits
+    /// Pitches per word and yaw.
+    fn per_pair(self) -> u16 {
+        u16::from(32 / self.bits / 2)
     }
 
-    /// The word addend of one vote for cell `z` (in word `z / per_word`).
+    /// Words per block (some lanes stay unused when P or Y does not divide evenly).
+    fn words(self) -> usize {
+        usize::from(self.groups) * usize::from(self.yaw_pairs)
+    }
+
+    /// The word of cell `z` in its block.
+    fn word(self, z: u8) -> i32 {
+        let (yaw, pitch) = (u16::from(z) / self.pitches, u16::from(z) % self.pitches);
+        i32::from(yaw / 2) * i32::from(self.groups) + i32::from(pitch / self.per_pair())
+    }
+
+    /// The word addend of one vote for cell `z` (in [`Lanes::word`]).
     fn addend(self, z: u8) -> u32 {
-        1 << (u32::from(self.bits) * u32::from(z % self.per_word()))
+        let (yaw, pitch) = (u16::from(z) / self.pitches, u16::from(z) % self.pitches);
+        let lane = (yaw % 2) * self.per_pair() + pitch % self.per_pair();
+        1 << (u32::from(self.bits) * u32::from(lane))
     }
 
     /// Whether a lane holds counts up to `thresh` with the bias of [`Lanes::hit_k`].
