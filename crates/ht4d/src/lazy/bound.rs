@@ -472,7 +472,10 @@ impl RowCounters {
                     self.hot_list.push(blk as u32);
                 }
                 let first = blk << self.word_shift;
-                reset(&mut self.counters[first..first + (1 << self.word_shift)], self.bias);
+                reset(
+                    &mut self.counters[first..first + (1 << self.word_shift)],
+                    self.bias,
+                );
             }
         }
     }
