@@ -80,7 +80,12 @@ impl Lazy {
     pub fn new(core: &Core) -> Self {
         Self {
             cells: CellTable::new(&core.masks),
-            support: Support::new(&core.masks, core.tables.center, core.tables.mask_width),
+            support: Support::new(
+                &core.masks,
+                core.tables.center,
+                core.tables.mask_width,
+                core.config.width(),
+            ),
             bound: TwoPass::new(&core.config, &core.masks),
             voters: Vec::new(),
             cur: Slot::default(),

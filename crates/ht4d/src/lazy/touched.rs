@@ -15,20 +15,27 @@ pub(crate) struct Support {
     /// CSR over (layer, row `dy + center`): runs `runs[start[k]..start[k + 1]]`.
     start: Vec<u32>,
     runs: Vec<(i16, i16)>,
-    /// Per (layer, x mod 32, row of the extent): the row's pixels as whole words, for a point
-    /// at x = 32·q + phase: words `q + first ..` of the image row get `masks[at .. at + n]`.
-    words: Vec<RowWords>,
-    /// Per layer: index into `words` of phase 0, the extent's first row.
-    words_at: Vec<usize>,
-    masks: Vec<u32>,
+    /// Words per bitmap row of the image the word offsets below were made for.
+    words_per_row: usize,
+    /// Per layer: the smallest word column of its rows relative to the point's word (≤ 0).
+    first_word: Vec<i32>,
+    /// Per (layer, x mod 32): index into `row_ors` of the extent's first row.
+    rows_at: Vec<u32>,
+    /// Per (layer, x mod 32, row of the extent), and one end: where the row's words begin in
+    /// `ors` (the rows of one (layer, phase) follow each other).
+    row_ors: Vec<u32>,
+    ors: Vec<WordOr>,
 }
 
-/// One mask row's pixels for one x phase, as OR masks of consecutive words.
+/// One bitmap word of a mask's support for one x phase: for a point at `x = 32·q + phase`
+/// whose extent's first row is image row `y0`, `bits[base + off] |= mask` with
+/// `base = y0 · words_per_row + q + first_word` (so `off` ≥ 0). One flat list per (layer,
+/// phase) instead of per-row descriptors: most rows are one or two words, and the per-row set-up
+/// cost more than their ORs.
 #[derive(Debug, Clone, Copy)]
-struct RowWords {
-    first: i32,
-    n: u32,
-    at: u32,
+struct WordOr {
+    off: u32,
+    mask: u32,
 }
 
 impl Support {
@@ -39,7 +46,7 @@ impl Support {
         clippy::cast_sign_loss,
         clippy::cast_possible_wrap
     )]
-    pub fn new(masks: &Masks, center: usize, mask_width: usize) -> Self {
+    pub fn new(masks: &Masks, center: usize, mask_width: usize, image_width: usize) -> Self {
         let c = center as i32;
         let mut start = Vec::with_capacity(masks.len() * mask_width + 1);
         let mut runs = Vec::new();
@@ -63,51 +70,61 @@ impl Support {
             }
         }
         start.push(runs.len() as u32);
-        let (mut words, mut words_at, mut word_masks) = (Vec::new(), Vec::new(), Vec::new());
+        let words_per_row = image_width.div_ceil(32);
+        let wpr = words_per_row as i32;
+        let (mut first_word, mut rows_at, mut row_ors, mut ors) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for (t, extent) in extents.iter().enumerate() {
-            words_at.push(words.len());
-            let Some(&Extent { dy0, dy1, .. }) = extent.as_ref() else {
+            let row_runs = |dy: i32| {
+                let k = t * mask_width + (dy + c) as usize;
+                &runs[start[k] as usize..start[k + 1] as usize]
+            };
+            let Some(&Extent { dx0, dy0, dy1, .. }) = extent.as_ref() else {
+                first_word.push(0);
+                rows_at.extend([row_ors.len() as u32; 32]);
                 continue;
             };
+            // The leftmost word any row reaches at any phase.
+            let fmin = (0..32).map(|ph: i32| (ph + dx0).div_euclid(32)).min().unwrap_or(0);
+            first_word.push(fmin);
             for phase in 0..32 {
+                rows_at.push(row_ors.len() as u32);
                 for dy in dy0..=dy1 {
-                    let k = t * mask_width + (dy + c) as usize;
-                    let row_runs = &runs[start[k] as usize..start[k + 1] as usize];
-                    let (Some(a), Some(b)) = (row_runs.first(), row_runs.last()) else {
-                        words.push(RowWords {
-                            first: 0,
-                            n: 0,
-                            at: 0,
-                        });
+                    row_ors.push(ors.len() as u32);
+                    let row = row_runs(dy);
+                    let (Some(a), Some(b)) = (row.first(), row.last()) else {
                         continue;
                     };
                     let first = (phase + i32::from(a.0)).div_euclid(32);
                     let last = (phase + i32::from(b.1)).div_euclid(32);
-                    let at = word_masks.len();
-                    word_masks.resize(at + (last - first + 1) as usize, 0u32);
-                    for &(x0, x1) in row_runs {
+                    let at = ors.len();
+                    for q in first..=last {
+                        ors.push(WordOr {
+                            off: ((dy - dy0) * wpr + q - fmin) as u32,
+                            mask: 0,
+                        });
+                    }
+                    for &(x0, x1) in row {
                         for x in phase + i32::from(x0)..=phase + i32::from(x1) {
-                            word_masks[at + (x.div_euclid(32) - first) as usize] |=
+                            ors[at + (x.div_euclid(32) - first) as usize].mask |=
                                 1 << x.rem_euclid(32);
                         }
                     }
-                    words.push(RowWords {
-                        first,
-                        n: (last - first + 1) as u32,
-                        at: at as u32,
-                    });
                 }
+                row_ors.push(ors.len() as u32);
             }
         }
         Self {
             center: c,
             rows: mask_width,
             extents,
-            words,
-            words_at,
-            masks: word_masks,
             start,
             runs,
+            words_per_row,
+            first_word,
+            rows_at,
+            row_ors,
+            ors,
         }
     }
 
@@ -115,9 +132,9 @@ impl Support {
         self.start.capacity() * 4
             + self.runs.capacity() * 4
             + self.extents.capacity() * size_of::<Option<Extent>>()
-            + self.words.capacity() * size_of::<RowWords>()
-            + self.words_at.capacity() * size_of::<usize>()
-            + self.masks.capacity() * 4
+            + (self.first_word.capacity() + self.rows_at.capacity() + self.row_ors.capacity())
+                * 4
+            + self.ors.capacity() * size_of::<WordOr>()
     }
 }
 
@@ -139,6 +156,10 @@ impl Bitmap {
     )]
     pub fn fill(&mut self, voters: &[Voter], support: &Support, w: usize, h: usize) {
         self.words_per_row = w.div_ceil(32);
+        assert_eq!(
+            self.words_per_row, support.words_per_row,
+            "the support was built for this image width"
+        );
         self.bits.clear();
         self.bits.resize(self.words_per_row * h, 0);
         let (wi, hi) = (w as i32, h as i32);
@@ -153,18 +174,17 @@ impl Bitmap {
             }
             let mut row = y0 as usize * self.words_per_row;
             if v.x + dx0 >= 0 && v.x + dx1 < wi {
-                // Inside the image: OR precomputed words.
-                let q = (v.x >> 5) as usize;
-                let rows_t = (dy1 - dy0 + 1) as usize;
-                let first =
-                    support.words_at[t] + (v.x & 31) as usize * rows_t + (y0 - v.y - dy0) as usize;
-                for rw in &support.words[first..first + (y1 - y0) as usize + 1] {
-                    let dst = (row + q).wrapping_add_signed(rw.first as isize);
-                    let src = &support.masks[rw.at as usize..(rw.at + rw.n) as usize];
-                    for (d, &m) in self.bits[dst..dst + src.len()].iter_mut().zip(src) {
-                        *d |= m;
-                    }
-                    row += self.words_per_row;
+                // Inside the image horizontally: OR the precomputed words of rows y0..=y1.
+                let k = support.rows_at[t * 32 + (v.x & 31) as usize] as usize;
+                let (r0, r1) = ((y0 - v.y - dy0) as usize, (y1 - v.y - dy0) as usize);
+                let (a, b) = (support.row_ors[k + r0], support.row_ors[k + r1 + 1]);
+                // The extent's first row may lie above the image; the offsets of rows r0..
+                // start at r0 · words_per_row, so every index below is ≥ 0.
+                let base = (v.y + dy0) as isize * self.words_per_row as isize
+                    + (v.x >> 5) as isize
+                    + support.first_word[t] as isize;
+                for e in &support.ors[a as usize..b as usize] {
+                    self.bits[base.wrapping_add(e.off as isize) as usize] |= e.mask;
                 }
                 continue;
             }
