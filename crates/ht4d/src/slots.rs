@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: MIT OR Apache-2.0
 //! Indexing without bounds checks where a power of two makes it free.
 
-/// Counter storage of the hot loops (the row engine's vote keys, the block bound's
-/// counters). On a power-of-two array the index is masked instead of
+/// Storage of the hot loops (the row engine's vote keys, the block bound's
+/// counters, the touched bitmap). On a power-of-two array the index is masked instead of
 /// bounds-checked (one `and` instead of a compare and branch per access, in the hot loop);
 /// callers guarantee the index is in range, so the mask never changes it.
 pub(crate) trait Slots {

@@ -4,6 +4,7 @@
 
 use super::probe::Voter;
 use crate::mask::{Extent, Masks};
+use crate::slots::Slots;
 
 /// Per layer and mask row, the column runs `[dx0, dx1]` that hold at least one vote.
 #[derive(Debug, Clone)]
@@ -85,7 +86,10 @@ impl Support {
                 continue;
             };
             // The leftmost word any row reaches at any phase.
-            let fmin = (0..32).map(|ph: i32| (ph + dx0).div_euclid(32)).min().unwrap_or(0);
+            let fmin = (0..32)
+                .map(|ph: i32| (ph + dx0).div_euclid(32))
+                .min()
+                .unwrap_or(0);
             first_word.push(fmin);
             for phase in 0..32 {
                 rows_at.push(row_ors.len() as u32);
@@ -132,8 +136,7 @@ impl Support {
         self.start.capacity() * 4
             + self.runs.capacity() * 4
             + self.extents.capacity() * size_of::<Option<Extent>>()
-            + (self.first_word.capacity() + self.rows_at.capacity() + self.row_ors.capacity())
-                * 4
+            + (self.first_word.capacity() + self.rows_at.capacity() + self.row_ors.capacity()) * 4
             + self.ors.capacity() * size_of::<WordOr>()
     }
 }
@@ -142,7 +145,22 @@ impl Support {
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Bitmap {
     words_per_row: usize,
+    /// The image's words (`used` of them), then zeros up to [`FIXED_BITS`] when they fit.
     bits: Vec<u32>,
+    used: usize,
+}
+
+/// Bitmap words in a fixed power-of-two array whenever they fit (752 × 480: 11 520 words).
+const FIXED_BITS: usize = 1 << 14;
+
+/// OR `ors` into `bits` at `base` (every `base + off` is a word of the image).
+// Casts: base + off is a word index of the image (non-negative, see `Bitmap::fill`).
+#[allow(clippy::cast_sign_loss, clippy::cast_possible_wrap)]
+#[inline(always)]
+fn or_words<C: Slots + ?Sized>(bits: &mut C, base: isize, ors: &[WordOr]) {
+    for e in ors {
+        *bits.at(base.wrapping_add(e.off as isize) as usize) |= e.mask;
+    }
 }
 
 impl Bitmap {
@@ -160,8 +178,17 @@ impl Bitmap {
             self.words_per_row, support.words_per_row,
             "the support was built for this image width"
         );
-        self.bits.clear();
-        self.bits.resize(self.words_per_row * h, 0);
+        // A power-of-two array when it fits, so the hot loop masks instead of bounds-checking;
+        // the words past the image stay 0.
+        let used = self.words_per_row * h;
+        let len = if used <= FIXED_BITS { FIXED_BITS } else { used };
+        if self.bits.len() == len {
+            self.bits[..used].fill(0);
+        } else {
+            self.bits.clear();
+            self.bits.resize(len, 0);
+        }
+        self.used = used;
         let (wi, hi) = (w as i32, h as i32);
         for v in voters {
             let t = v.t as usize;
@@ -183,8 +210,10 @@ impl Bitmap {
                 let base = (v.y + dy0) as isize * self.words_per_row as isize
                     + (v.x >> 5) as isize
                     + support.first_word[t] as isize;
-                for e in &support.ors[a as usize..b as usize] {
-                    self.bits[base.wrapping_add(e.off as isize) as usize] |= e.mask;
+                let ors = &support.ors[a as usize..b as usize];
+                match <&mut [u32; FIXED_BITS]>::try_from(&mut self.bits[..]) {
+                    Ok(fixed) => or_words(fixed, base, ors),
+                    Err(_) => or_words(&mut self.bits[..], base, ors),
                 }
                 continue;
             }
@@ -222,7 +251,10 @@ impl Bitmap {
             return;
         }
         let mut i = 0;
-        for (y, row) in self.bits.chunks_exact(self.words_per_row).enumerate() {
+        for (y, row) in self.bits[..self.used]
+            .chunks_exact(self.words_per_row)
+            .enumerate()
+        {
             for (k, &a) in row.iter().enumerate() {
                 let mut left = a;
                 // Most pixels are touched again by the next computation (the first of
