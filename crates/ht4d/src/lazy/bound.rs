@@ -300,6 +300,11 @@ impl BlockBound {
                     self.ranges.push((c as i32, c_end as i32));
                 }
             }
+            // The words from the first hot parent's to the last one's end.
+            let span = match (self.ranges.first(), self.ranges.last()) {
+                (Some(a), Some(b)) => (a.0 * parent_words, b.1 * parent_words),
+                _ => (0, 0),
+            };
             let (mut lo, mut hi) = (i32::MAX, i32::MIN);
             // Expired runs leave here, not in a pass of their own (the order of the active
             // runs does not change any count).
@@ -327,6 +332,10 @@ impl BlockBound {
                         self.row.add_words(run, p.base, from, to);
                     }
                     Some(_) => {
+                        // Most runs of a row miss every hot parent: one test for them.
+                        if to < span.0 || from >= span.1 {
+                            continue;
+                        }
                         let rc = self.cols[row];
                         // The run's block columns, in this pass's block units.
                         let own = p.base >> self.word_shift;
