@@ -45,7 +45,7 @@ pub(crate) struct Candidate {
 
 /// How many past computations keep their touched bitmap and binned voters, so that their
 /// leavers are fixed only if they stay untouched (measured on s06: see docs/performance.md).
-const DEFER: usize = 4;
+const DEFER: usize = 6;
 
 /// The touched pixels and binned voters of one computation.
 #[derive(Debug, Clone, Default)]
