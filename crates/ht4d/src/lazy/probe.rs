@@ -49,33 +49,34 @@ impl Probe {
         self.step = u32::try_from(voters.len())
             .unwrap_or(u32::MAX)
             .saturating_add(1);
-        // Two passes: count per bin, then place.
-        for pass in 0..2 {
-            if pass == 1 {
-                let mut sum = 0;
-                for s in &mut self.start {
-                    let n = *s;
-                    *s = sum;
-                    sum += n;
+        // Two passes: count per bin, then place (a voter's bins are a rectangle: one slice
+        // per bin row).
+        for v in voters {
+            let Some((_, (bx0, bx1, by0, by1))) = placed(cells, v, w, h) else {
+                continue;
+            };
+            for by in by0..=by1 {
+                for n in &mut self.start[by * bins_x + bx0..=by * bins_x + bx1] {
+                    *n += 1;
                 }
-                self.items.clear();
-                self.items.resize(sum as usize, Window::default());
             }
-            for v in voters {
-                let Some(win) = cells.window(v.t as usize, v.x, v.y) else {
-                    continue;
-                };
-                let Some((bx0, bx1, by0, by1)) = bin_range(&win, w, h) else {
-                    continue;
-                };
-                for by in by0..=by1 {
-                    for bx in bx0..=bx1 {
-                        let b = by * bins_x + bx;
-                        if pass == 1 {
-                            self.items[self.start[b] as usize] = win;
-                        }
-                        self.start[b] += 1;
-                    }
+        }
+        let mut sum = 0;
+        for s in &mut self.start {
+            let n = *s;
+            *s = sum;
+            sum += n;
+        }
+        self.items.clear();
+        self.items.resize(sum as usize, Window::default());
+        for v in voters {
+            let Some((win, (bx0, bx1, by0, by1))) = placed(cells, v, w, h) else {
+                continue;
+            };
+            for by in by0..=by1 {
+                for next in &mut self.start[by * bins_x + bx0..=by * bins_x + bx1] {
+                    self.items[*next as usize] = win;
+                    *next += 1;
                 }
             }
         }
@@ -124,6 +125,18 @@ impl Probe {
             + self.items.capacity() * size_of::<Window>()
             + self.keys.capacity() * 4
     }
+}
+
+/// A voter's mask box and the bins it covers, `None` for an empty layer or a box outside the
+/// image.
+fn placed(
+    cells: &CellTable,
+    v: &Voter,
+    w: usize,
+    h: usize,
+) -> Option<(Window, (usize, usize, usize, usize))> {
+    let win = cells.window(v.t as usize, v.x, v.y)?;
+    Some((win, bin_range(&win, w, h)?))
 }
 
 /// The bins covered by a mask box clipped to the image, `None` if it misses the image.
