@@ -78,19 +78,27 @@ impl Retriever {
             // `rmin − 1`, so these points would fail the test below. Most points are far from
             // the origin, and this skips their square root and rounding (a library call on
             // the Cortex-A9). NaN bounds skip nothing.
+            // As integers: d2 < 2^29 (points lie inside the image, sides at most 16 384), so
+            // `d2 > far2` is `d2 > ⌊far2⌋` and `d2 < near2` is `d2 < ⌈near2⌉`; bounds past
+            // i32 saturate, NaN bounds become 0 (`near2` skips nothing, `far2` is handled below).
             let far2 = (rmax + 1.0) * (rmax + 1.0);
             let near2 = if rmin >= 1.0 {
                 (rmin - 1.0) * (rmin - 1.0)
             } else {
                 -1.0
             };
+            let (far2_i, near2_i) = if far2.is_nan() {
+                (i32::MAX, i32::MIN)
+            } else {
+                (far2.floor() as i32, near2.ceil() as i32)
+            };
             for p in frame {
                 let (dx, dy) = (p.x - origin.x, p.y - origin.y);
-                // Exact in f64: points lie inside the image (sides at most 16 384).
-                let d2 = f64::from(dx) * f64::from(dx) + f64::from(dy) * f64::from(dy);
-                if d2 > far2 || d2 < near2 {
+                let d2 = dx * dx + dy * dy;
+                if d2 > far2_i || d2 < near2_i {
                     continue;
                 }
+                let d2 = f64::from(d2);
                 let r = d2.sqrt();
                 let rr = r.round();
                 if rr < rmin || rr > rmax {
