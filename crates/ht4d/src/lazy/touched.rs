@@ -156,7 +156,9 @@ const FIXED_BITS: usize = 1 << 14;
 /// OR `ors` into `bits` at `base` (every `base + off` is a word of the image).
 // Casts: base + off is a word index of the image (non-negative, see `Bitmap::fill`).
 #[allow(clippy::cast_sign_loss, clippy::cast_possible_wrap)]
-#[inline(always)]
+// Kept out of line: inlined into the engine's large function, the loop reloaded its base
+// pointer from the stack on every word (11 instead of 8 armv7 instructions per word).
+#[inline(never)]
 fn or_words<C: Slots + ?Sized>(bits: &mut C, base: isize, ors: &[WordOr]) {
     for e in ors {
         *bits.at(base.wrapping_add(e.off as isize) as usize) |= e.mask;
