@@ -64,6 +64,11 @@ pub struct Tracker {
     pairs: Vec<Pair>,
     active: Vec<Pair>,
     cands: Vec<Candidate>,
+    /// Scratch of the peak search: the newest points and the peaks so far (their squares
+    /// are suppressed), weak-block candidates just evaluated, and the merge's tail.
+    suppressors: Vec<Point>,
+    fresh: Vec<Candidate>,
+    merged: Vec<Candidate>,
     peaks: Vec<(Point, u32)>,
     flat_stats: bool,
     lazy: Lazy,
@@ -108,6 +113,9 @@ impl Tracker {
             pairs: Vec::new(),
             active: Vec::new(),
             cands: Vec::new(),
+            suppressors: Vec::new(),
+            fresh: Vec::new(),
+            merged: Vec::new(),
             peaks: Vec::new(),
             flat_stats: false,
             lazy: Lazy::new(&core),
@@ -293,24 +301,51 @@ impl Tracker {
         }
     }
 
-    /// §7 step 4 and §8 on the candidate list.
+    /// §7 step 4 and §8 on the candidate list, evaluating the lazy path's weak hot blocks
+    /// only where a pick depends on them: their pixels reach the threshold at most, so they
+    /// matter only when the best remaining candidate is at the threshold itself, and then
+    /// only before it in raster order (the first occurrence of the maximum wins).
     // Casts: pixel indices < w·h ≤ 2^28, so x, y < 2^14 fit i32.
     #[allow(clippy::cast_possible_truncation, clippy::cast_possible_wrap)]
     fn search_peaks(&mut self, expected_matches: usize) {
         let w = self.core.config.width();
         let r = self.core.config.params().nullify_radius;
-        for p in self.core.acc.frame(0) {
+        let thresh = self.core.config.hough_thresh();
+        self.suppressors.clear();
+        self.suppressors.extend_from_slice(self.core.acc.frame(0));
+        for p in &self.suppressors {
             Self::suppress(&mut self.cands, w, p.x, p.y, r);
         }
         self.peaks.clear();
         for _ in 0..expected_matches {
-            // First strictly greater in raster order = first occurrence of the maximum.
-            let mut best: Option<Candidate> = None;
-            for &cand in &self.cands {
-                if cand.value > best.map_or(0, |b| b.value) {
-                    best = Some(cand);
+            let best = loop {
+                // First strictly greater in raster order = first occurrence of the maximum.
+                let mut best: Option<Candidate> = None;
+                for &cand in &self.cands {
+                    if cand.value > best.map_or(0, |b| b.value) {
+                        best = Some(cand);
+                    }
                 }
-            }
+                let Some(weak_y) = self.lazy.next_weak_row() else {
+                    break best;
+                };
+                if best.is_some_and(|b| b.value > thresh || weak_y > (b.pix as usize / w) as i32) {
+                    break best;
+                }
+                let (suppressors, ri) = (&self.suppressors, i64::from(r));
+                self.fresh.clear();
+                self.lazy.eval_weak_row(
+                    &mut self.core,
+                    |x, y| {
+                        suppressors.iter().any(|p| {
+                            (i64::from(p.x) - i64::from(x)).abs() <= ri
+                                && (i64::from(p.y) - i64::from(y)).abs() <= ri
+                        })
+                    },
+                    &mut self.fresh,
+                );
+                merge_by_pixel(&mut self.cands, &self.fresh, &mut self.merged);
+            };
             // Every remaining candidate is ≥ hough_thresh; none left means the reference's
             // remembered position holds a zeroed value and the search stops.
             let Some(b) = best else { break };
@@ -319,9 +354,33 @@ impl Tracker {
                 y: (b.pix as usize / w) as i32,
             };
             Self::suppress(&mut self.cands, w, p.x, p.y, r);
+            self.suppressors.push(p);
             self.peaks.push((p, b.value));
         }
     }
+}
+
+/// Merge `fresh` (sorted by pixel) into `cands` (sorted by pixel); `scratch` is reused.
+fn merge_by_pixel(cands: &mut Vec<Candidate>, fresh: &[Candidate], scratch: &mut Vec<Candidate>) {
+    let Some(first) = fresh.first() else {
+        return;
+    };
+    let at = cands.partition_point(|c| c.pix < first.pix);
+    scratch.clear();
+    scratch.extend_from_slice(&cands[at..]);
+    cands.truncate(at);
+    let (mut a, mut b) = (scratch.iter().peekable(), fresh.iter().peekable());
+    while let (Some(x), Some(y)) = (a.peek(), b.peek()) {
+        if x.pix <= y.pix {
+            cands.push(**x);
+            a.next();
+        } else {
+            cands.push(**y);
+            b.next();
+        }
+    }
+    cands.extend(a);
+    cands.extend(b);
 }
 
 /// Add one vote per encoded offset of `run` (a pair's mask row, already clipped to the image)
@@ -387,7 +446,9 @@ impl Engine for Tracker {
             + self.counts.capacity() * 4
             + self.row_key.capacity() * 4
             + (self.pairs.capacity() + self.active.capacity()) * size_of::<Pair>()
-            + self.cands.capacity() * size_of::<Candidate>()
+            + (self.cands.capacity() + self.fresh.capacity() + self.merged.capacity())
+                * size_of::<Candidate>()
+            + self.suppressors.capacity() * size_of::<Point>()
             + self.peaks.capacity() * size_of::<(Point, u32)>()
             + self.lazy.heap_bytes()
     }

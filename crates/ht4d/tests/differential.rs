@@ -96,7 +96,7 @@ fn stream(seed: u64, w: u32, h: u32, s: u32, frames: usize) -> Vec<Step> {
 
 prop_compose! {
     fn small_config()(
-        // Up to M = 23: thresholds above 8 make the lazy path's bounds count in bytes.
+        // Up to M = 23: thresholds of 8 and more make the lazy path's bounds count in bytes.
         m in 2usize..24,
         p in 1usize..12,
         y in 1usize..12,

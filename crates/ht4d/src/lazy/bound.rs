@@ -24,9 +24,9 @@ use crate::slots::Slots;
 use super::probe::Voter;
 
 /// Whether the bounds can run with `voters` voters and threshold `thresh`: a byte counter
-/// holds at most 255 pairs, and the SWAR threshold test needs `1 ≤ thresh ≤ 128`.
+/// holds at most 255 pairs, and the SWAR threshold test needs `1 ≤ thresh < 128` (see `Lanes`).
 pub(crate) fn accepts(voters: usize, thresh: u32) -> bool {
-    voters <= 255 && (1..=128).contains(&thresh)
+    voters <= 255 && (1..128).contains(&thresh)
 }
 
 /// Counters of one block row in a fixed power-of-two array whenever they fit (752 px at 2×2,
@@ -76,6 +76,10 @@ pub(crate) struct HotBlocks {
     ratio: u32,
     start: Vec<u32>,
     xs: Vec<u32>,
+    /// With grading (the 2×2 pass), per hot block (in the order of `xs`): whether a bin
+    /// reached `hough_thresh + 1` (strong); a weak block's pixels reach at most the
+    /// threshold itself. Empty without grading.
+    strong: Vec<bool>,
 }
 
 impl HotBlocks {
@@ -83,12 +87,22 @@ impl HotBlocks {
         self.start.clear();
         self.start.resize(rows + 1, 0);
         self.xs.clear();
+        self.strong.clear();
+    }
+
+    /// Whether the `j`-th hot block of block row `by` is strong (see `strong`).
+    // Casts: `by` is a non-negative block row (< image side ≤ 2^14).
+    #[allow(clippy::cast_sign_loss)]
+    pub fn strong(&self, by: i32, j: usize) -> bool {
+        let k = self.start.get(by as usize).map_or(0, |&s| s as usize) + j;
+        self.strong.get(k).copied().unwrap_or(true)
     }
 
     /// Drop the blocks (of side `1 << shift`) for which `covered(x0, y0, x1, y1)` holds.
     // Casts: block rows and columns are below an image side ≤ 2^14.
     #[allow(clippy::cast_possible_truncation, clippy::cast_possible_wrap)]
     fn retain(&mut self, shift: u32, covered: impl Fn(i32, i32, i32, i32) -> bool) {
+        debug_assert!(self.strong.is_empty(), "retain keeps no grades");
         let side = 1i32 << shift;
         let mut kept = 0;
         let mut from = 0;
@@ -119,7 +133,7 @@ impl HotBlocks {
     }
 
     fn heap_bytes(&self) -> usize {
-        (self.start.capacity() + self.xs.capacity()) * 4
+        (self.start.capacity() + self.xs.capacity()) * 4 + self.strong.capacity()
     }
 }
 
@@ -267,6 +281,12 @@ impl BlockBound {
             counters.hot.resize(blocks_x, false);
             counters.bias = bias;
         }
+        // The 2×2 pass grades its hot blocks (see `HotBlocks::strong`).
+        counters.grade = within.is_some();
+        counters.ones = self.lanes.ones();
+        if counters.strong.len() < blocks_x {
+            counters.strong.resize(blocks_x, false);
+        }
         out.clear(blocks_y);
         // Words per block of `within`.
         let ratio = within.map_or(0, |hb| hb.ratio);
@@ -387,6 +407,11 @@ impl BlockBound {
             row.hot_list.sort_unstable();
             out.xs.extend_from_slice(&row.hot_list);
             out.start[by as usize + 1] = out.xs.len() as u32;
+            if row.grade {
+                for &b in &row.hot_list {
+                    out.strong.push(std::mem::take(&mut row.strong[b as usize]));
+                }
+            }
             row.hot_list.clear();
         }
     }
@@ -437,6 +462,14 @@ struct RowCounters {
     counters: Vec<u32>,
     hot: Vec<bool>,
     hot_list: Vec<u32>,
+    /// Whether hot blocks are graded (the 2×2 pass): a block that first reaches the
+    /// threshold stays in the count with every lane one lower, so reaching it again means
+    /// `thresh + 1` (strong, then reset).
+    grade: bool,
+    /// [`Lanes::ones`].
+    ones: u32,
+    /// Per block of the row: strong (with grading).
+    strong: Vec<bool>,
 }
 
 impl RowCounters {
@@ -470,27 +503,42 @@ impl RowCounters {
         if hit & self.top == 0 {
             return;
         }
-        // Rare: find the words of this run that reach the threshold. A hot block's counters
-        // are no longer needed: zeroing them keeps later runs through it off this path.
+        // Rare: find the words of this run that reach the threshold.
         for e in run {
             let i = (base + e.off) as usize;
-            if self.counters[i] & self.top != 0 {
-                let blk = i >> self.word_shift;
-                if !self.hot[blk] {
-                    self.hot[blk] = true;
-                    self.hot_list.push(blk as u32);
-                }
-                let first = blk << self.word_shift;
-                reset(
-                    &mut self.counters[first..first + (1 << self.word_shift)],
-                    self.bias,
-                );
+            if self.counters[i] & self.top == 0 {
+                continue;
             }
+            let blk = i >> self.word_shift;
+            let first = blk << self.word_shift;
+            let block = first..first + (1 << self.word_shift);
+            if !self.hot[blk] {
+                self.hot[blk] = true;
+                self.hot_list.push(blk as u32);
+                if self.grade {
+                    // Weak for now: one lower in every lane (each is ≥ 1, the bias), so a
+                    // top bit from here on means `thresh + 1`. The words of this run in the
+                    // block after this one reach at most `thresh` in this run: no top bit
+                    // after the decrement either.
+                    for word in &mut self.counters[block] {
+                        *word -= self.ones;
+                    }
+                    continue;
+                }
+            } else if self.grade {
+                self.strong[blk] = true;
+            }
+            // The block's counters are no longer needed: resetting them keeps later runs
+            // through it off this path.
+            reset(&mut self.counters[block], self.bias);
         }
     }
 
     fn heap_bytes(&self) -> usize {
-        self.counters.capacity() * 4 + self.hot.capacity() + self.hot_list.capacity() * 4
+        self.counters.capacity() * 4
+            + self.hot.capacity()
+            + self.hot_list.capacity() * 4
+            + self.strong.capacity()
     }
 }
 
@@ -557,11 +605,12 @@ fn reset(words: &mut [u32], bias: u32) {
 
 /// How the bins are packed into `u32` counters: `bits` per bin (8 or 4), each bin a lane.
 ///
-/// No lane ever exceeds the threshold (a run adds at most one to each lane, and a block with a
-/// lane reaching the threshold is reset at the end of that run), so a lane needs only
-/// `thresh ≤ 2^(bits − 1)`: nibbles when `thresh ≤ 8` (the FPGA configuration: 7), bytes up to
-/// 128 ([`accepts`]). Nibbles halve the counters to clear and put twice the cells in a word,
-/// so a pair's run touches fewer words.
+/// No lane's biased count ever exceeds `2^(bits − 1)` (a run adds at most one to each lane,
+/// and a block with a lane reaching the threshold is lowered by one or reset before the next
+/// run), so a lane needs only `thresh < 2^(bits − 1)` (a bias of at least 1, for the lowering):
+/// nibbles when `thresh ≤ 7` (the FPGA configuration: 7), bytes up to 127 ([`accepts`]).
+/// Nibbles halve the counters to clear and put twice the cells in a word, so a pair's run
+/// touches fewer words.
 ///
 /// A word holds two neighbouring yaws × `lanes / 2` neighbouring pitches: a pair's votes in a
 /// block are a few neighbouring cells of both kinds, and on the FPGA masks this shape touches
@@ -579,7 +628,7 @@ struct Lanes {
 
 impl Lanes {
     fn new(config: &Config) -> Self {
-        let bits = if config.hough_thresh() <= 8 { 4 } else { 8 };
+        let bits = if config.hough_thresh() < 8 { 4 } else { 8 };
         let per_pair = usize::from(32 / bits / 2);
         let p = config.params();
         let small = |n: usize| u16::try_from(n).expect("P · Y ≤ 256 (validated)");
@@ -614,9 +663,10 @@ impl Lanes {
         1 << (u32::from(self.bits) * u32::from(lane))
     }
 
-    /// Whether a lane holds counts up to `thresh` with the bias of [`Lanes::hit_k`].
+    /// Whether a lane holds counts up to `thresh` with the bias of [`Lanes::hit_k`], and the
+    /// bias is at least 1 (so the 2×2 pass's grading can lower every lane by one).
     fn holds(self, thresh: u32) -> bool {
-        (1..=1 << (self.bits - 1)).contains(&thresh)
+        (1..1 << (self.bits - 1)).contains(&thresh)
     }
 
     /// One in every lane: `0x01010101` or `0x11111111`.

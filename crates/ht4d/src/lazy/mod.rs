@@ -74,6 +74,10 @@ pub(crate) struct Lazy {
     spare: Slot,
     /// Scratch of [`Lazy::candidates`]: one row's suppressed columns.
     blanked: Vec<(i64, i64)>,
+    /// The weak hot 2×2 blocks of this computation, `(block row, block column)` in raster
+    /// order, and how many [`Lazy::eval_weak_row`] has evaluated.
+    weak: Vec<(i32, u32)>,
+    weak_next: usize,
 }
 
 impl Lazy {
@@ -92,6 +96,8 @@ impl Lazy {
             past: VecDeque::with_capacity(DEFER + 1),
             spare: Slot::default(),
             blanked: Vec::new(),
+            weak: Vec::new(),
+            weak_next: 0,
         }
     }
 
@@ -103,6 +109,8 @@ impl Lazy {
     #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     pub fn begin(&mut self, core: &mut Core) {
         let prev = std::mem::replace(&mut self.cur, std::mem::take(&mut self.spare));
+        self.weak.clear();
+        self.weak_next = 0;
         self.past.push_back(prev);
         self.voters.clear();
         for (t, frame) in core.acc.frames().enumerate() {
@@ -162,7 +170,11 @@ impl Lazy {
         bound::accepts(self.voters.len(), core.config.hough_thresh())
     }
 
-    /// The peak candidates in raster order, and the index at the newest frame's points.
+    /// The peak candidates of the strong hot blocks in raster order, and the index at the
+    /// newest frame's points. The weak hot blocks (whose pixels reach the threshold at most,
+    /// see `HotBlocks::strong`) are kept for [`Lazy::eval_weak_row`]: the peak search needs
+    /// them only when it picks a pixel of the threshold itself, and then only before that
+    /// pixel in raster order.
     ///
     /// Only what the peak search (§8) can pick is a candidate: pixels inside the suppression
     /// square (half side `nullify_radius`) of a newest point are blanked before the search
@@ -215,7 +227,14 @@ impl Lazy {
                             .filter(|p| (i64::from(p.y) - i64::from(y)).abs() <= r)
                             .map(|p| (i64::from(p.x) - r, i64::from(p.x) + r)),
                     );
-                    for &bx in blocks {
+                    for (j, &bx) in blocks.iter().enumerate() {
+                        if !self.bound.hot.strong(by, j) {
+                            // Evaluated only if the peak search needs it (`eval_weak_row`).
+                            if dy == 0 {
+                                self.weak.push((by, bx));
+                            }
+                            continue;
+                        }
                         for dx in 0..FINE_SIDE {
                             let x = bx as i32 * FINE_SIDE + dx;
                             if x as usize >= w
@@ -249,6 +268,61 @@ impl Lazy {
         }
     }
 
+    /// The first pixel row of the weak hot blocks not evaluated yet, `None` if there are none.
+    pub fn next_weak_row(&self) -> Option<i32> {
+        self.weak.get(self.weak_next).map(|&(by, _)| by * FINE_SIDE)
+    }
+
+    /// Evaluate the weak hot blocks of the next block row that has any: push their pixels
+    /// that reach the threshold (no more than it: see `HotBlocks::strong`) to `out` in raster
+    /// order, except those for which `suppressed(x, y)` holds, and store their index.
+    // Casts: pixel coordinates are below an image side ≤ 2^14 and checked inside the image.
+    #[allow(
+        clippy::cast_possible_truncation,
+        clippy::cast_sign_loss,
+        clippy::cast_possible_wrap
+    )]
+    pub fn eval_weak_row(
+        &mut self,
+        core: &mut Core,
+        suppressed: impl Fn(i32, i32) -> bool,
+        out: &mut Vec<Candidate>,
+    ) {
+        let Some(&(by, _)) = self.weak.get(self.weak_next) else {
+            return;
+        };
+        let (w, h) = (core.config.width(), core.config.height());
+        let thresh = core.config.hough_thresh();
+        let rest = &self.weak[self.weak_next..];
+        let row = &rest[..rest
+            .iter()
+            .position(|&(b, _)| b != by)
+            .unwrap_or(rest.len())];
+        for dy in 0..FINE_SIDE {
+            let y = by * FINE_SIDE + dy;
+            for &(_, bx) in row {
+                for dx in 0..FINE_SIDE {
+                    let x = bx as i32 * FINE_SIDE + dx;
+                    if x as usize >= w || y as usize >= h || suppressed(x, y) {
+                        continue;
+                    }
+                    let Some((value, z)) = self.cur.probe.eval(&self.cells, x, y) else {
+                        continue;
+                    };
+                    if value >= thresh {
+                        let pix = y as usize * w + x as usize;
+                        core.index[pix] = z;
+                        out.push(Candidate {
+                            pix: pix as u32,
+                            value,
+                        });
+                    }
+                }
+            }
+        }
+        self.weak_next += row.len();
+    }
+
     pub fn heap_bytes(&self) -> usize {
         self.cells.heap_bytes()
             + self.support.heap_bytes()
@@ -257,6 +331,7 @@ impl Lazy {
             + self.cur.heap_bytes()
             + self.spare.heap_bytes()
             + self.blanked.capacity() * size_of::<(i64, i64)>()
+            + self.weak.capacity() * size_of::<(i32, u32)>()
             + self.past.capacity() * size_of::<Slot>()
             + self.past.iter().map(Slot::heap_bytes).sum::<usize>()
     }
@@ -355,7 +430,7 @@ mod tests {
         let thresh = core.config.hough_thresh();
         let mut probe = Probe::default();
         let (mut bitmap, mut bound) = (Bitmap::default(), TwoPass::new(&core.config, &core.masks));
-        let mut reached = 0;
+        let (mut reached, mut above) = (0, 0);
         for seed in 0..12 {
             let vs = voters(&core, seed, 40 + seed as usize * 15);
             let counts = dense(&core, &vs);
@@ -376,21 +451,30 @@ mod tests {
                     if exact.is_some() {
                         expect_touched.push((x, y));
                     }
-                    if exact.is_some_and(|(v, _)| v >= thresh) {
+                    if let Some((v, _)) = exact.filter(|&(v, _)| v >= thresh) {
                         reached += 1;
                         let hot = bound.hot.row(y / FINE_SIDE);
+                        let j = hot.iter().position(|&bx| bx == (x / FINE_SIDE) as u32);
                         assert!(
-                            hot.contains(&((x / FINE_SIDE) as u32)),
+                            j.is_some(),
                             "seed {seed}: ({x}, {y}) reaches {thresh} outside the hot blocks"
                         );
+                        // A weak block's pixels reach the threshold at most.
+                        if v > thresh {
+                            above += 1;
+                            assert!(
+                                j.is_some_and(|j| bound.hot.strong(y / FINE_SIDE, j)),
+                                "seed {seed}: ({x}, {y}) reaches {v} in a weak block"
+                            );
+                        }
                     }
                 }
             }
             assert_eq!(touched, expect_touched, "seed {seed}: touched pixels");
         }
         assert!(
-            reached > 50,
-            "the scenes must reach the threshold often ({reached})"
+            reached > 50 && above > 10,
+            "the scenes must reach the threshold, and exceed it, often ({reached}, {above})"
         );
     }
 
