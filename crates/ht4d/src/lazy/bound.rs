@@ -4,18 +4,22 @@
 //!
 //! A block's bin for cell `z` counts the pairs voting for `z` at any of the block's pixels.
 //! Each pair adds at most one to a bin, so a bin count bounds the cell's count at every pixel
-//! of the block, and the largest bin count bounds their maxima. Bins are byte counters packed
-//! four to a word. The runs of `(word offset, addend)` per (layer, point phase within a block,
-//! block row) are precomputed, so a pair adds its mask row to a block row with one add per
-//! touched word, and a SWAR test on the sums finds the blocks where a bin reaches the
-//! threshold.
+//! of the block, and the largest bin count bounds their maxima. Bins are lanes of `u32`
+//! counters ([`Lanes`]: nibbles for the FPGA configuration, 2 yaws × 4 pitches per word)
+//! holding their count plus a bias, so a lane's top bit says that it reached the threshold.
+//! The runs of `(word offset, addend)` per (layer, point phase within a block, block row) are
+//! precomputed, so a pair adds its mask row to a block row with one add per touched word, and
+//! the OR of the sums tells whether some bin reached the threshold.
 //!
 //! Two bounds run one after the other: 4×4 blocks over the whole image, then 2×2 blocks only
 //! inside the 4×4 blocks that reached the threshold. A 2×2 block's bins count a subset of its
 //! 4×4 parent's pairs, so the second pass misses nothing; it is the tighter bound and costs
-//! little because few parents are hot. (Measured on s06: bins for pairs of neighbouring yaws
-//! in the first pass cost 0.2 M instructions less at the median and 0.1 M more at the 99th
-//! percentile; 8×8 first-pass blocks cost 1.2 M more.)
+//! little because few parents are hot. The 2×2 pass also grades its hot blocks: a block that
+//! reaches the threshold keeps counting with every lane one lower, so a second top bit means
+//! that a bin reached `thresh + 1` (strong); a weak block's pixels reach the threshold at
+//! most, which the peak search uses to evaluate them only when it must. (Measured on s06:
+//! bins for pairs of neighbouring yaws or pitches in the first pass, 8×8, 8×4 and 4×8
+//! first-pass blocks all cost more at the 99th percentile; docs/performance.md.)
 
 use crate::config::Config;
 use crate::mask::Masks;

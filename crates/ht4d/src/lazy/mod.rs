@@ -9,7 +9,10 @@
 //!
 //! So this module computes exact values (with [`probe::Probe`]) only at:
 //! - the pixels of the 2×2 blocks whose upper bound ([`bound::TwoPass`]) reaches
-//!   `hough_thresh` — the peak candidates;
+//!   `hough_thresh` — the peak candidates — and of those, only the pixels outside the
+//!   newest points' suppression squares (the search blanks them before it picks), none when
+//!   the search takes no peak, and in the weak blocks (bound exactly the threshold) only
+//!   when the search needs them ([`Lazy::eval_weak_row`]);
 //! - the newest frame's points;
 //! - the pixels that stop being touched ("leavers"): their index is frozen until they are
 //!   touched again, at the value of the last computation that touched them. It is read only
