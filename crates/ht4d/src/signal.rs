@@ -80,7 +80,7 @@ impl Retriever {
             // the Cortex-A9). NaN bounds skip nothing.
             // As integers: d2 < 2^29 (points lie inside the image, sides at most 16 384), so
             // `d2 > far2` is `d2 > ⌊far2⌋` and `d2 < near2` is `d2 < ⌈near2⌉`; bounds past
-            // i32 saturate, NaN bounds become 0 (`near2` skips nothing, `far2` is handled below).
+            // i32 saturate. `near2` is never NaN; a NaN `far2` gets bounds that skip nothing.
             let far2 = (rmax + 1.0) * (rmax + 1.0);
             let near2 = if rmin >= 1.0 {
                 (rmin - 1.0) * (rmin - 1.0)

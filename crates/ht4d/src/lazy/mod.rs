@@ -248,17 +248,13 @@ impl Lazy {
                             {
                                 continue;
                             }
-                            let Some((value, z)) = self.cur.probe.eval(&self.cells, x, y) else {
-                                continue;
-                            };
-                            if value >= thresh {
-                                let pix = y as usize * w + x as usize;
-                                core.index[pix] = z;
-                                cands.push(Candidate {
-                                    pix: pix as u32,
-                                    value,
-                                });
-                            }
+                            push_if_candidate(
+                                &mut self.cur.probe,
+                                &self.cells,
+                                core,
+                                (x, y),
+                                cands,
+                            );
                         }
                     }
                 }
@@ -295,7 +291,6 @@ impl Lazy {
             return;
         };
         let (w, h) = (core.config.width(), core.config.height());
-        let thresh = core.config.hough_thresh();
         let rest = &self.weak[self.weak_next..];
         let row = &rest[..rest
             .iter()
@@ -309,17 +304,7 @@ impl Lazy {
                     if x as usize >= w || y as usize >= h || suppressed(x, y) {
                         continue;
                     }
-                    let Some((value, z)) = self.cur.probe.eval(&self.cells, x, y) else {
-                        continue;
-                    };
-                    if value >= thresh {
-                        let pix = y as usize * w + x as usize;
-                        core.index[pix] = z;
-                        out.push(Candidate {
-                            pix: pix as u32,
-                            value,
-                        });
-                    }
+                    push_if_candidate(&mut self.cur.probe, &self.cells, core, (x, y), out);
                 }
             }
         }
@@ -337,6 +322,30 @@ impl Lazy {
             + self.weak.capacity() * size_of::<(i32, u32)>()
             + self.past.capacity() * size_of::<Slot>()
             + self.past.iter().map(Slot::heap_bytes).sum::<usize>()
+    }
+}
+
+/// Evaluate pixel `(x, y)` (inside the image) exactly; if it reaches `hough_thresh`, store its
+/// cell in the index and append it to `out` (callers visit pixels in raster order).
+// Casts: x, y are image points (non-negative, < 2^14); pixel indices are below 2^28.
+#[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+fn push_if_candidate(
+    probe: &mut Probe,
+    cells: &CellTable,
+    core: &mut Core,
+    (x, y): (i32, i32),
+    out: &mut Vec<Candidate>,
+) {
+    let Some((value, z)) = probe.eval(cells, x, y) else {
+        return;
+    };
+    if value >= core.config.hough_thresh() {
+        let pix = y as usize * core.config.width() + x as usize;
+        core.index[pix] = z;
+        out.push(Candidate {
+            pix: pix as u32,
+            value,
+        });
     }
 }
 
